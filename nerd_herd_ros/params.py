@@ -1,0 +1,261 @@
+"""Typed, validated parameters shared by the headless core and the ROS nodes.
+
+A configuration is a tree of dataclasses whose fields are declared with
+:func:`param` (default, description, range).  The same declarations serve
+
+* the headless runner (:func:`from_mapping` on a parsed YAML file), and
+* the ROS nodes, which declare one ROS parameter per leaf field with a
+  ``ParameterDescriptor`` built from the same description and range
+  (:func:`flatten` / :func:`leaf_specs`).
+
+Files use the ROS 2 params layout, so one YAML serves ``ros2 run --params-file``
+and ``nerd_herd``: ``{"/**": {"ros__parameters": {...nested fields...}}}``.
+A bare nested mapping is accepted too.
+
+Every error names the offending field with its dotted path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, of the wrong type or out of range."""
+
+
+T = TypeVar("T")
+
+
+def param(
+    default: Any,
+    description: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length_multiple: int | None = None,
+) -> Any:
+    """Declare a configuration field with its documentation and range."""
+    meta = {
+        "description": description,
+        "low": low,
+        "high": high,
+        "choices": choices,
+        "length_multiple": length_multiple,
+    }
+    if isinstance(default, list):
+        return dataclasses.field(default_factory=lambda d=default: list(d), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class LeafSpec:
+    """One leaf parameter: dotted name, python type, default and its documentation."""
+
+    name: str
+    kind: type
+    default: Any
+    description: str
+    low: float | None
+    high: float | None
+    choices: tuple[str, ...] | None
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def leaf_specs(cls: type, prefix: str = "") -> list[LeafSpec]:
+    """All leaf parameters of config dataclass ``cls``, depth first."""
+    out: list[LeafSpec] = []
+    hints = _hints(cls)
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            out.extend(leaf_specs(tp, name + "."))
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        md = f.metadata
+        out.append(
+            LeafSpec(
+                name=name,
+                kind=_leaf_kind(tp),
+                default=default,
+                description=md.get("description", ""),
+                low=md.get("low"),
+                high=md.get("high"),
+                choices=md.get("choices"),
+            )
+        )
+    return out
+
+
+def _leaf_kind(tp: Any) -> type:
+    origin = typing.get_origin(tp)
+    if origin is list:
+        (inner,) = typing.get_args(tp)
+        return list[inner]  # type: ignore[valid-type]
+    return tp
+
+
+def _check_number(path: str, value: Any, kind: type, md: Mapping[str, Any]) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{path}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
+    if kind is int:
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ConfigError(f"{path}: expected an integer, got {value!r}")
+            value = int(value)
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{path}: expected a finite number, got {value!r}")
+    low, high = md.get("low"), md.get("high")
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ConfigError(f"{path}: {value!r} is outside the allowed range [{low}, {high}]")
+    return value
+
+
+def _convert(path: str, value: Any, tp: Any, md: Mapping[str, Any]) -> Any:
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if tp in (int, float):
+        return _check_number(path, value, tp, md)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: expected a string, got {value!r}")
+        choices = md.get("choices")
+        if choices and value not in choices:
+            raise ConfigError(f"{path}: {value!r} is not one of {', '.join(choices)}")
+        return value
+    if typing.get_origin(tp) is list:
+        (inner,) = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{path}: expected a list, got {value!r}")
+        items = [_convert(f"{path}[{k}]", v, inner, md) for k, v in enumerate(value)]
+        multiple = md.get("length_multiple")
+        if multiple and len(items) % multiple:
+            raise ConfigError(f"{path}: length {len(items)} is not a multiple of {multiple}")
+        return items
+    raise ConfigError(f"{path}: unsupported field type {tp!r}")
+
+
+def build(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
+    """Build config dataclass ``cls`` from a nested mapping, validating every field.
+
+    Unknown keys are errors (a misspelt parameter must not be ignored).
+    """
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix.rstrip('.') or '<root>'}: expected a mapping, got {data!r}")
+    hints = _hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown parameter (known: {', '.join(sorted(names))})")
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        path = f"{prefix}{f.name}"
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            kwargs[f.name] = build(tp, data.get(f.name), path + ".")
+        elif f.name in data:
+            kwargs[f.name] = _convert(path, data[f.name], tp, f.metadata)
+    obj = cls(**kwargs)
+    check = getattr(obj, "validate", None)
+    if check is not None:
+        check(prefix)
+    return obj
+
+
+def unflatten(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"a.b": 1}`` -> ``{"a": {"b": 1}}`` (ROS parameters are flat and dotted)."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        node = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return out
+
+
+def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """A config dataclass as flat dotted names -> values."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out
+
+
+def to_mapping(obj: Any) -> dict[str, Any]:
+    """A config dataclass as a nested plain mapping (for YAML and JSON)."""
+    return dataclasses.asdict(obj)
+
+
+def ros_parameters(document: Any, node_name: str | None = None) -> dict[str, Any]:
+    """The ``ros__parameters`` mapping of a params document (``/**`` then the node's)."""
+    if not isinstance(document, Mapping):
+        raise ConfigError(f"<root>: expected a mapping, got {type(document).__name__}")
+    sections = [k for k in document if isinstance(document[k], Mapping) and "ros__parameters" in document[k]]
+    if not sections:
+        return dict(document)
+    merged: dict[str, Any] = {}
+    for key in sections:
+        if key in ("/**", "**") or (node_name is not None and key.strip("/").split("/")[-1] == node_name):
+            _deep_merge(merged, _nested(document[key]["ros__parameters"]))
+    return merged
+
+
+def _nested(params: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        if isinstance(value, Mapping):
+            value = _nested(value)
+        if "." in key:
+            _deep_merge(out, unflatten({key: value}))
+        else:
+            _deep_merge(out, {key: value})
+    return out
+
+
+def _deep_merge(dst: dict[str, Any], src: Mapping[str, Any]) -> None:
+    for key, value in src.items():
+        if isinstance(value, Mapping) and isinstance(dst.get(key), dict):
+            _deep_merge(dst[key], value)
+        else:
+            dst[key] = dict(value) if isinstance(value, Mapping) else value
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Parse a YAML file, turning I/O and syntax errors into :class:`ConfigError`."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.safe_load(fh)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+
+
+def merge_overrides(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with dotted-name ``overrides`` applied (for command-line ``--set``)."""
+    out = _nested(dict(base))
+    _deep_merge(out, _nested(dict(overrides)))
+    return out

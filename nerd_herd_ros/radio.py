@@ -1,0 +1,160 @@
+"""Radio packets: the bytes robots broadcast, and what a receiver learns from them.
+
+The R2 learning robots broadcast 6-byte messages at 1 Hz (thesis section 8.1);
+the Nerd Herd one byte per second (section 4.2.3).  Robots use the broadcasts
+to tell kin from other obstacles and to know where their neighbours are.  Our
+packet keeps the R2's six payload bytes (16-bit id, x and y in centimetres,
+one state byte) and adds one framing byte in front and a CRC-8 behind, because
+the thesis reports that up to half of the data were lost *or incorrect*: a
+receiver must be able to reject a garbled packet rather than act on it.
+
+Layout (little endian, 9 bytes)::
+
+    0      magic 0xA5
+    1..2   sender id, uint16
+    3..4   x, int16, centimetres in the arena frame
+    5..6   y, int16, centimetres
+    7      state byte (bit 0: carrying a puck; bits 1-7 free for behaviors)
+    8      CRC-8 (polynomial 0x07) over bytes 0..7
+
+Everything here works on arrays of packets ``(m, PACKET_LEN)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PACKET_LEN = 9
+MAGIC = 0xA5
+STATE_HAS_PUCK = 0x01
+
+
+def _crc8_table() -> np.ndarray:
+    table = np.zeros(256, dtype=np.uint8)
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x07) if crc & 0x80 else (crc << 1)
+            crc &= 0xFF
+        table[byte] = crc
+    return table
+
+
+_CRC_TABLE = _crc8_table()
+
+
+def crc8(data: np.ndarray) -> np.ndarray:
+    """CRC-8 of every row of ``data`` ``(m, k)`` uint8 -> ``(m,)`` uint8."""
+    crc = np.zeros(data.shape[0], dtype=np.uint8)
+    for col in range(data.shape[1]):
+        crc = _CRC_TABLE[crc ^ data[:, col]]
+    return crc
+
+
+def encode(ids: np.ndarray, xy: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """Packets for robots ``ids`` at positions ``xy`` (m) with ``state`` bytes.
+
+    Positions are clipped to the int16 centimetre range; ``nan`` positions are
+    not encodable and raise ``ValueError`` (a robot without a position fix
+    must not transmit one).
+    """
+    ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    state = np.asarray(state, dtype=np.int64).reshape(-1)
+    if not np.all(np.isfinite(xy)):
+        raise ValueError("radio.encode: position must be finite")
+    if np.any((ids < 0) | (ids > 0xFFFF)):
+        raise ValueError("radio.encode: robot id must fit in 16 bits")
+    m = ids.shape[0]
+    out = np.empty((m, PACKET_LEN), dtype=np.uint8)
+    out[:, 0] = MAGIC
+    out[:, 1:3] = ids.astype("<u2").view(np.uint8).reshape(m, 2)
+    cm = np.clip(np.rint(xy * 100.0), -32768, 32767).astype("<i2")
+    out[:, 3:7] = cm.view(np.uint8).reshape(m, 4)
+    out[:, 7] = (state & 0xFF).astype(np.uint8)
+    out[:, 8] = crc8(out[:, :8])
+    return out
+
+
+@dataclass
+class Decoded:
+    """Decoded packets; ``valid`` marks the rows that passed every check."""
+
+    valid: np.ndarray
+    ids: np.ndarray
+    xy: np.ndarray
+    state: np.ndarray
+
+
+def decode(packets: np.ndarray) -> Decoded:
+    """Decode ``(m, PACKET_LEN)`` raw packets; invalid rows are flagged, not raised."""
+    packets = np.asarray(packets, dtype=np.uint8)
+    if packets.ndim != 2 or packets.shape[1] != PACKET_LEN:
+        packets = packets.reshape(-1, PACKET_LEN)
+    m = packets.shape[0]
+    valid = (packets[:, 0] == MAGIC) & (crc8(packets[:, :8]) == packets[:, 8])
+    ids = np.ascontiguousarray(packets[:, 1:3]).view("<u2").reshape(m).astype(np.int64)
+    cm = np.ascontiguousarray(packets[:, 3:7]).view("<i2").reshape(m, 2)
+    return Decoded(
+        valid=valid,
+        ids=ids,
+        xy=cm.astype(float) / 100.0,
+        state=packets[:, 7].astype(np.int64),
+    )
+
+
+def split_payload(payload: bytes | bytearray | memoryview) -> tuple[np.ndarray, int]:
+    """Split a radio receive buffer into whole packets.
+
+    Returns the ``(m, PACKET_LEN)`` packets and the number of trailing bytes
+    that did not form a whole packet (a truncated transmission, to be counted
+    as rejected by the caller).
+    """
+    raw = np.frombuffer(bytes(payload), dtype=np.uint8)
+    m = raw.shape[0] // PACKET_LEN
+    return raw[: m * PACKET_LEN].reshape(m, PACKET_LEN), int(raw.shape[0] - m * PACKET_LEN)
+
+
+class NeighborTable:
+    """What each receiving robot last heard from each sender (robot-side state).
+
+    Rows are receivers (the robots this controller runs), columns are sender
+    ids ``0 .. max_id``.  Entries older than ``stale_after`` seconds are
+    treated as unknown, so a neighbour that went silent is forgotten.
+
+    Rejected packets (bad magic, CRC, unknown sender id, a sender claiming a
+    receiver's own id) are counted in :attr:`rejected` and never stored.
+    """
+
+    def __init__(self, own_ids: np.ndarray, max_id: int, stale_after: float) -> None:
+        self.own_ids = np.asarray(own_ids, dtype=np.int64).reshape(-1)
+        self.max_id = int(max_id)
+        self.stale_after = float(stale_after)
+        n = self.own_ids.shape[0]
+        k = self.max_id + 1
+        self.xy = np.full((n, k, 2), np.nan)
+        self.state = np.zeros((n, k), dtype=np.int64)
+        self.t_rx = np.full((n, k), -np.inf)
+        self.rejected = 0
+        self.accepted = 0
+
+    def update(self, t: float, rx_robot: np.ndarray, rx_packets: np.ndarray) -> None:
+        """Store the packets delivered at time ``t`` to receiver rows ``rx_robot``."""
+        if rx_packets.shape[0] == 0:
+            return
+        dec = decode(rx_packets)
+        ok = dec.valid & (dec.ids <= self.max_id)
+        rx_robot = np.asarray(rx_robot, dtype=np.int64)
+        ok &= dec.ids != self.own_ids[rx_robot]
+        self.rejected += int((~ok).sum())
+        self.accepted += int(ok.sum())
+        r, s = rx_robot[ok], dec.ids[ok]
+        self.xy[r, s] = dec.xy[ok]
+        self.state[r, s] = dec.state[ok]
+        self.t_rx[r, s] = t
+
+    def fresh(self, t: float) -> np.ndarray:
+        """``(n, max_id+1)`` bool: entries heard within ``stale_after`` of ``t``."""
+        return (t - self.t_rx) <= self.stale_after
