@@ -1,0 +1,34 @@
+"""Named random streams derived from one seed.
+
+Every source of randomness in a run draws from its own ``numpy.random.Generator``
+spawned from a single ``SeedSequence``, so the same seed gives the same run and
+adding draws to one stream never shifts another.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Stream names in spawn order. Append new names at the end only.
+STREAMS: tuple[str, ...] = (
+    "placement",
+    "hardware",
+    "actuation",
+    "sensors",
+    "radio",
+    "position",
+    "controllers",
+    "learners",
+)
+
+
+def streams(seed: int | np.random.SeedSequence) -> dict[str, np.random.Generator]:
+    """One generator per name in :data:`STREAMS`, all derived from ``seed``."""
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
+    return {name: np.random.default_rng(child) for name, child in zip(STREAMS, ss.spawn(len(STREAMS)), strict=True)}
+
+
+def robot_stream(seed: int, name: str, robot: int) -> np.random.Generator:
+    """The generator of stream ``name`` for robot ``robot`` alone (used by per-robot nodes)."""
+    index = STREAMS.index(name)
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(index, 1_000_000 + int(robot))))

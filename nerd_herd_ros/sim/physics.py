@@ -1,0 +1,212 @@
+"""The physics modeler: a pymunk world of walls, obstacles, robots and pucks.
+
+Robots are dynamic bodies (a chassis box and two prong boxes) whose velocity is
+set from the actuated command before every physics step, so contacts with walls,
+other robots and pucks are resolved by pymunk's solver.  Loose pucks are light
+dynamic discs slowed by global damping, which stands for top-down ground
+friction (robot velocities are overwritten every step, so damping only acts on
+pucks).  A carried puck is kept in the space with its shape switched to a
+sensor and is moved with its carrier, so the body order never changes and the
+batch API can read and write all bodies in one call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+
+from nerd_herd_ros.sim.body import BodyGeometry
+from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.sim.geometry import boxes_array
+
+ROBOT_CT = 1
+PUCK_CT = 2
+WALL_CT = 3
+
+_BF = batch.BodyFields
+_READ = _BF.POSITION | _BF.ANGLE | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+_WRITE = _BF.VELOCITY | _BF.ANGULAR_VELOCITY
+_AF = batch.ArbiterFields
+_ARB = _AF.BODY_A_ID | _AF.BODY_B_ID | _AF.CONTACT_COUNT | _AF.POINT_A_1 | _AF.POINT_B_1 | _AF.IS_FIRST_CONTACT
+
+
+class Physics:
+    """Owns the pymunk space and exposes robot/puck state as arrays."""
+
+    def __init__(self, cfg: SimConfig, geom: BodyGeometry, robot_poses: np.ndarray, puck_xy: np.ndarray) -> None:
+        self.cfg = cfg
+        self.geom = geom
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = cfg.pucks.ground_damping
+        space.sleep_time_threshold = float("inf")
+        self.space = space
+        self._add_walls()
+        self.robots = [self._add_robot(pose) for pose in robot_poses]
+        self.pucks = [self._add_puck(xy) for xy in puck_xy]
+        self.n = len(self.robots)
+        self.p = len(self.pucks)
+        self._read_layout = batch.get_body_layout(_READ)
+        self._write_layout = batch.get_body_layout(_WRITE)
+        self._buf = batch.Buffer()
+        self._wbuf = batch.Buffer()
+        self._abuf = batch.Buffer()
+        self._arb_layout = batch.get_arbiter_layout(_ARB)
+        # Map the space's native body order to robot / puck indices (stable: no body is added later).
+        batch.get_space_bodies(space, _BF.BODY_ID, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).copy()
+        self._buf.clear()
+        id_to_row = {int(b): k for k, b in enumerate(ids)}
+        self.robot_rows = np.array([id_to_row[b.id] for b in self.robots], dtype=np.int64)
+        self.puck_rows = np.array([id_to_row[b.id] for b in self.pucks], dtype=np.int64)
+        self.n_bodies = ids.shape[0]
+        self._body_kind = np.full(self.n_bodies, -1, dtype=np.int64)  # index into robots or -2-puck index
+        self._body_kind[self.robot_rows] = np.arange(self.n)
+        self._body_kind[self.puck_rows] = -2 - np.arange(self.p)
+        self._id_lookup_keys = ids
+        self._id_sort = np.argsort(ids)
+        self._write = np.zeros((self.n_bodies, self._write_layout.float_stride))
+        self.state = np.zeros((self.n_bodies, self._read_layout.float_stride))
+        self.read()
+
+    # -- construction -------------------------------------------------------------------------------
+    def _add_walls(self) -> None:
+        a = self.cfg.arena
+        static = self.space.static_body
+        thick = 0.05
+        w, h = a.width, a.height
+        segments = [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]
+        for p0, p1 in segments:
+            s = pymunk.Segment(static, p0, p1, thick)
+            s.friction = 0.6
+            s.collision_type = WALL_CT
+            self.space.add(s)
+        for x0, y0, x1, y1 in boxes_array(a.obstacles):
+            verts = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            s = pymunk.Poly(static, verts)
+            s.friction = 0.6
+            s.collision_type = WALL_CT
+            self.space.add(s)
+
+    def _add_robot(self, pose: np.ndarray) -> pymunk.Body:
+        g = self.geom
+        body = pymunk.Body()
+        hl, hw = g.chassis_length / 2, g.width / 2
+        chassis = pymunk.Poly(body, [(-hl, -hw), (hl, -hw), (hl, hw), (-hl, hw)])
+        shapes = [chassis]
+        for sign in (1.0, -1.0):
+            y_in, y_out = sign * g.fork_gap / 2, sign * hw
+            ylo, yhi = min(y_in, y_out), max(y_in, y_out)
+            shapes.append(pymunk.Poly(body, [(hl, ylo), (g.tip, ylo), (g.tip, yhi), (hl, yhi)]))
+        area = sum(s.area for s in shapes)
+        for s in shapes:
+            s.mass = self.cfg.robots.mass * s.area / area
+            s.friction = 0.4
+            s.elasticity = 0.0
+            s.collision_type = ROBOT_CT
+        body.position = (float(pose[0]), float(pose[1]))
+        body.angle = float(pose[2])
+        self.space.add(body, *shapes)
+        return body
+
+    def _add_puck(self, xy: np.ndarray) -> pymunk.Body:
+        r = self.cfg.pucks.radius
+        body = pymunk.Body()
+        shape = pymunk.Circle(body, r)
+        shape.mass = self.cfg.pucks.mass
+        shape.friction = 0.3
+        shape.elasticity = 0.1
+        shape.collision_type = PUCK_CT
+        body.position = (float(xy[0]), float(xy[1]))
+        self.space.add(body, shape)
+        return body
+
+    # -- state ----------------------------------------------------------------------------------------
+    def read(self) -> None:
+        """Refresh :attr:`state` (rows in native body order) from the space."""
+        self._buf.clear()
+        batch.get_space_bodies(self.space, _READ, self._buf)
+        self.state[:] = np.frombuffer(self._buf.float_buf()).reshape(self.n_bodies, -1)
+
+    def _col(self, field: batch.BodyFields, layout: batch.Layout = None) -> slice:  # type: ignore[assignment]
+        off, size = (self._read_layout if layout is None else layout)[field]
+        return slice(off, off + size)
+
+    def robot_poses(self) -> np.ndarray:
+        rows = self.state[self.robot_rows]
+        pos, ang = rows[:, self._col(_BF.POSITION)], rows[:, self._col(_BF.ANGLE)]
+        return np.column_stack([pos, (ang + np.pi) % (2.0 * np.pi) - np.pi])
+
+    def robot_velocities(self) -> np.ndarray:
+        rows = self.state[self.robot_rows]
+        return np.column_stack([rows[:, self._col(_BF.VELOCITY)], rows[:, self._col(_BF.ANGULAR_VELOCITY)]])
+
+    def puck_positions(self) -> np.ndarray:
+        return self.state[self.puck_rows][:, self._col(_BF.POSITION)].copy()
+
+    def puck_velocities(self) -> np.ndarray:
+        return self.state[self.puck_rows][:, self._col(_BF.VELOCITY)].copy()
+
+    def step(self, v_world: np.ndarray, w: np.ndarray, puck_v: np.ndarray | None, dt: float) -> np.ndarray:
+        """Set robot velocities ``(n, 2)``/``(n,)`` and carried-puck velocities, step ``dt``.
+
+        Returns the contacts of this step as an ``(k, 7)`` array of rows
+        ``body_a_row, body_b_row, first_contact, ax, ay, bx, by`` (native rows; -1 for static).
+        """
+        vel = self._col(_BF.VELOCITY, self._write_layout)
+        ang = self._col(_BF.ANGULAR_VELOCITY, self._write_layout)
+        rvel = self._col(_BF.VELOCITY)
+        rang = self._col(_BF.ANGULAR_VELOCITY)
+        self._write[:, vel] = self.state[:, rvel]
+        self._write[:, ang] = self.state[:, rang]
+        self._write[self.robot_rows, vel] = v_world
+        self._write[self.robot_rows, ang] = w[:, None]
+        if puck_v is not None:
+            self._write[self.puck_rows, vel] = puck_v
+        self._wbuf.set_float_buf(self._write)
+        batch.set_space_bodies(self.space, _WRITE, self._wbuf)
+        self.space.step(dt)
+        self.read()
+        return self.contacts()
+
+    def contacts(self) -> np.ndarray:
+        self._abuf.clear()
+        batch.get_space_arbiters(self.space, _ARB, self._abuf)
+        ints = np.frombuffer(self._abuf.int_buf(), dtype=np.uintp)
+        lay = self._arb_layout
+        k = ints.shape[0] // lay.int_stride
+        if k == 0:
+            return np.empty((0, 7))
+        ints = ints.reshape(k, lay.int_stride)
+        floats = np.frombuffer(self._abuf.float_buf()).reshape(k, lay.float_stride)
+        a = self._rows_of(ints[:, lay[_AF.BODY_A_ID][0]])
+        b = self._rows_of(ints[:, lay[_AF.BODY_B_ID][0]])
+        first = ints[:, lay[_AF.IS_FIRST_CONTACT][0]].astype(float)
+        pa = floats[:, lay[_AF.POINT_A_1][0] : lay[_AF.POINT_A_1][0] + 2]
+        pb = floats[:, lay[_AF.POINT_B_1][0] : lay[_AF.POINT_B_1][0] + 2]
+        return np.column_stack([a, b, first, pa, pb])
+
+    def _rows_of(self, ids: np.ndarray) -> np.ndarray:
+        keys = self._id_lookup_keys[self._id_sort]
+        pos = np.searchsorted(keys, ids)
+        pos = np.clip(pos, 0, keys.shape[0] - 1)
+        found = keys[pos] == ids
+        return np.where(found, self._id_sort[pos], -1).astype(float)
+
+    def kind_of_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Robot index (>= 0), ``-2 - puck index`` or -1 (static) for native rows (-1 = static)."""
+        rows = rows.astype(np.int64)
+        return np.where(rows >= 0, self._body_kind[np.maximum(rows, 0)], -1)
+
+    def set_puck_carried(self, j: int, carried: bool) -> None:
+        for shape in self.pucks[j].shapes:
+            shape.sensor = carried
+
+    def place_puck(self, j: int, xy: np.ndarray, v: np.ndarray) -> None:
+        body = self.pucks[j]
+        body.position = (float(xy[0]), float(xy[1]))
+        body.velocity = (float(v[0]), float(v[1]))
+        row = self.puck_rows[j]
+        self.state[row, self._col(_BF.POSITION)] = xy
+        self.state[row, self._col(_BF.VELOCITY)] = v

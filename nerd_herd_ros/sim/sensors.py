@@ -1,0 +1,157 @@
+"""Sensor emulation: forward IR, break-beams, down-pointing IR and contact switches.
+
+Model choices (the thesis describes the hardware, not its physics):
+
+* Forward IRs (thesis 4.2.3) at the prong tips look forward within a cone of
+  ``ir_half_angle``, sampled by three rays.  They see walls, static obstacles
+  and robots (another robot is a circle around its footprint for this purpose)
+  and cannot tell them apart.  They are mounted above puck height and do not
+  see pucks: pucks are sensed when they enter the jaw (break-beam), which is
+  how a forklift with a jaw finds them.
+* Break-beams: a puck whose disc crosses the beam line between the prongs.
+* Down-pointing IRs on the prongs: ``False`` over a drop-off edge region.
+* Bump switches and fork-tip contacts: contacts reported by the physics
+  engine, classified by where on the body they touch; pucks are too light to
+  trigger the piezo bumpers and are ignored.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from nerd_herd_ros.contract import (
+    BEAM_JAW,
+    BEAM_THROAT,
+    BUMP_LEFT,
+    BUMP_REAR_LEFT,
+    BUMP_REAR_RIGHT,
+    BUMP_RIGHT,
+    TIP_LEFT,
+    TIP_RIGHT,
+)
+from nerd_herd_ros.sim.body import BodyGeometry, Hardware
+from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, ray_circle, ray_exit_box, rotate, to_body_frame
+
+
+class SensorModel:
+    def __init__(self, cfg: SimConfig, geom: BodyGeometry, hw: Hardware, obstacles: np.ndarray, edges: np.ndarray):
+        self.cfg = cfg
+        self.geom = geom
+        self.hw = hw
+        self.obstacles = obstacles
+        self.edges = edges
+        a = cfg.sensors.ir_half_angle
+        self.ray_angles = np.array([-a, 0.0, a]) if a > 0 else np.array([0.0])
+        self.footprint_dx, self.footprint_r = geom.ir_footprint
+        max_ir = float(hw.ir_range.max()) if hw.ir_range.size else cfg.sensors.ir_range
+        self.pair_reach = geom.tip + max_ir + self.footprint_dx + self.footprint_r + 0.05
+
+    # -- forward IR ---------------------------------------------------------------------------------
+    def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator) -> np.ndarray:
+        n = poses.shape[0]
+        k = self.ray_angles.shape[0]
+        origins = poses[:, None, :2] + rotate(self.geom.ir_origins[None, :, :], poses[:, 2, None])  # (n, 2, 2)
+        angles = poses[:, 2, None, None] + self.ray_angles[None, None, :]  # (n, 1, k)
+        angles = np.broadcast_to(angles, (n, 2, k))
+        dirs = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (n, 2, k, 2)
+        o = np.broadcast_to(origins[:, :, None, :], (n, 2, k, 2)).reshape(-1, 2)
+        d = dirs.reshape(-1, 2)
+        dist = ray_exit_box(o, d, self.cfg.arena.width, self.cfg.arena.height)
+        if self.obstacles.shape[0]:
+            dist = np.minimum(dist, ray_boxes(o, d, self.obstacles))
+        dist = dist.reshape(n, 2 * k)
+        if tree is not None and n > 1:
+            pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
+            if pairs.shape[0]:
+                src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+                dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+                centers = poses[dst, :2] + self.footprint_dx * np.column_stack(
+                    [np.cos(poses[dst, 2]), np.sin(poses[dst, 2])]
+                )
+                rays = 2 * k
+                ro = np.broadcast_to(origins[src][:, :, None, :], (src.shape[0], 2, k, 2)).reshape(-1, 2)
+                rd = dirs[src].reshape(-1, 2)
+                rc = np.repeat(centers, rays, axis=0)
+                hit = ray_circle(ro, rd, rc, self.footprint_r).reshape(-1, rays)
+                best = np.full((n, rays), np.inf)
+                np.minimum.at(best, src, hit)
+                dist = np.minimum(dist, best)
+        ranges = dist.reshape(n, 2, k).min(axis=2)
+        s = self.cfg.sensors
+        if s.ir_noise > 0:
+            ranges = ranges + rng.normal(0.0, s.ir_noise, size=ranges.shape)
+        ranges = np.maximum(ranges, 0.0)
+        if s.ir_dropout > 0:
+            ranges = np.where(rng.uniform(size=ranges.shape) < s.ir_dropout, np.inf, ranges)
+        return np.where(ranges <= self.hw.ir_range, ranges, np.inf)
+
+    # -- break-beams ----------------------------------------------------------------------------------
+    def beams(self, poses: np.ndarray, puck_xy: np.ndarray, loose: np.ndarray, carried_by: np.ndarray,
+              puck_tree: cKDTree | None) -> tuple[np.ndarray, np.ndarray]:
+        """Beam states ``(n, 2)`` and, per robot, the loose puck in its throat (-1 if none)."""
+        n = poses.shape[0]
+        beams = np.zeros((n, 2), dtype=bool)
+        in_throat = np.full(n, -1, dtype=np.int64)
+        carrier = carried_by[carried_by >= 0]
+        beams[carrier, BEAM_THROAT] = True
+        beams[carrier, BEAM_JAW] = False
+        if puck_tree is None or n == 0:
+            return beams, in_throat
+        g = self.geom
+        fork_center = poses[:, :2] + rotate(np.array([(g.front + g.tip) / 2.0, 0.0]), poses[:, 2])
+        lists = puck_tree.query_ball_point(fork_center, g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius)
+        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+        if lengths.sum() == 0:
+            return beams, in_throat
+        robot = np.repeat(np.arange(n), lengths)
+        puck = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
+        ok = loose[puck]
+        robot, puck = robot[ok], puck[ok]
+        local = to_body_frame(puck_xy[puck], poses[robot])
+        r = g.puck_radius
+        between = np.abs(local[:, 1]) < g.fork_gap / 2.0 + 0.5 * r
+        jaw = between & (np.abs(local[:, 0] - g.jaw_x) < r)
+        throat = between & (local[:, 0] < g.throat_x + r) & (local[:, 0] > g.front - r)
+        np.logical_or.at(beams[:, BEAM_JAW], robot[jaw], True)
+        np.logical_or.at(beams[:, BEAM_THROAT], robot[throat], True)
+        # The puck deepest in the throat is the one a grasp takes.
+        if throat.any():
+            tr, tp, tx = robot[throat], puck[throat], local[throat, 0]
+            order = np.lexsort((tx, tr))
+            tr, tp = tr[order], tp[order]
+            first = np.r_[True, tr[1:] != tr[:-1]]
+            in_throat[tr[first]] = tp[first]
+        return beams, in_throat
+
+    # -- down-pointing IR -----------------------------------------------------------------------------
+    def ground(self, poses: np.ndarray) -> np.ndarray:
+        n = poses.shape[0]
+        if self.edges.shape[0] == 0:
+            return np.ones((n, 2), dtype=bool)
+        g = self.geom
+        x = g.front + self.cfg.sensors.ground_probe_offset
+        probes = np.array([[x, g.prong_y], [x, -g.prong_y]])
+        pts = poses[:, None, :2] + rotate(probes[None, :, :], poses[:, 2, None])
+        return ~points_in_boxes(pts.reshape(-1, 2), self.edges).reshape(n, 2)
+
+    # -- contacts -------------------------------------------------------------------------------------
+    def switches_from_contacts(self, poses: np.ndarray, robot_idx: np.ndarray, points: np.ndarray,
+                               bump: np.ndarray, tips: np.ndarray) -> None:
+        """OR the contacts of robots ``robot_idx`` at world ``points`` into ``bump``/``tips``."""
+        if robot_idx.shape[0] == 0:
+            return
+        local = to_body_frame(points, poses[robot_idx])
+        g = self.geom
+        x, y = local[:, 0], local[:, 1]
+        tip = x > g.front + 0.6 * g.fork_length
+        rear = x < -g.chassis_length / 4.0
+        left = y >= 0.0
+        front_side = ~tip & ~rear
+        np.logical_or.at(bump[:, BUMP_LEFT], robot_idx[front_side & left], True)
+        np.logical_or.at(bump[:, BUMP_RIGHT], robot_idx[front_side & ~left], True)
+        np.logical_or.at(bump[:, BUMP_REAR_LEFT], robot_idx[rear & left], True)
+        np.logical_or.at(bump[:, BUMP_REAR_RIGHT], robot_idx[rear & ~left], True)
+        np.logical_or.at(tips[:, TIP_LEFT], robot_idx[tip & left], True)
+        np.logical_or.at(tips[:, TIP_RIGHT], robot_idx[tip & ~left], True)

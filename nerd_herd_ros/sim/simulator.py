@@ -1,0 +1,291 @@
+"""The simulator (the thesis's Interaction Modeler, section 4.2.2).
+
+``Simulator`` loops between the sensor/actuator emulation and the physics
+modeler at a fixed control tick ``dt = 1 / sensors.rate`` with
+``physics_substeps`` physics steps per tick.  Its interface follows Gymnasium /
+PettingZoo: ``reset(seed)`` then ``step(command)`` returning the next
+observation, on arrays with one row per robot (``step_dict`` takes and returns
+dicts keyed by agent name for per-agent code).
+
+Controllers only ever see :class:`~nerd_herd_ros.contract.Observation`;
+:meth:`Simulator.ground_truth` is for evaluation and recording.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from nerd_herd_ros import rng as rngmod
+from nerd_herd_ros.contract import Command, Observation
+from nerd_herd_ros.radio import PACKET_LEN
+from nerd_herd_ros.sim.body import BodyGeometry, Hardware
+from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.sim.geometry import boxes_array, points_in_boxes, rotate
+from nerd_herd_ros.sim.medium import BroadcastMedium, PositionFixes
+from nerd_herd_ros.sim.physics import Physics
+from nerd_herd_ros.sim.placement import place
+from nerd_herd_ros.sim.sensors import SensorModel
+
+
+def agent_name(i: int) -> str:
+    """The agent / namespace name of robot ``i`` (``robot_<i>``)."""
+    return f"robot_{i}"
+
+
+@dataclass
+class GroundTruth:
+    """The true state of the world: for evaluation and recording only."""
+
+    t: float
+    tick: int
+    poses: np.ndarray  # (n, 3)
+    velocities: np.ndarray  # (n, 3) vx, vy, omega
+    puck_xy: np.ndarray  # (p, 2)
+    puck_carrier: np.ndarray  # (p,) robot index or -1
+    puck_in_home: np.ndarray  # (p,) bool
+    delivered: np.ndarray  # (n,) pucks each robot dropped inside home, cumulative
+    grasps: np.ndarray  # (n,) cumulative
+    robot_collisions: int  # new robot-robot contacts, cumulative
+    wall_contacts: int  # new robot-wall/obstacle contacts, cumulative
+    fallen: np.ndarray  # (n,) bool: robot drove off a drop-off edge
+
+
+@dataclass
+class CommandStats:
+    """Command values the simulator rejected or clamped (cumulative)."""
+
+    non_finite: int = 0
+    clamped: int = 0
+    per_robot_non_finite: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+class Simulator:
+    def __init__(self, cfg: SimConfig) -> None:
+        self.cfg = cfg
+        self.dt = cfg.dt
+        self.geom = BodyGeometry.from_config(cfg)
+        self.obstacles = boxes_array(cfg.arena.obstacles)
+        self.edges = boxes_array(cfg.arena.edge)
+        self.home = boxes_array(cfg.arena.home)
+        self.n = cfg.robots.count
+        self.p = cfg.pucks.count
+        self.agents = [agent_name(i) for i in range(self.n)]
+        self.physics: Physics | None = None
+
+    # -- episode ------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        seed = self.cfg.seed if seed is None else seed
+        self.seed = int(seed)
+        self.rngs = rngmod.streams(self.seed)
+        poses, pucks = place(self.cfg, self.geom.reach * 0.95, self.rngs["placement"])
+        self.hw = Hardware.draw(self.cfg, self.n, self.rngs["hardware"])
+        self.physics = Physics(self.cfg, self.geom, poses, pucks)
+        self.sensors = SensorModel(self.cfg, self.geom, self.hw, self.obstacles, self.edges)
+        self.fixes = PositionFixes(self.cfg.radio, self.hw.fix_phase)
+        self.medium = BroadcastMedium(self.cfg.radio, self.dt, PACKET_LEN)
+        self.tick = 0
+        self.t = 0.0
+        self.carried_by = np.full(self.p, -1, dtype=np.int64)  # per puck
+        self.carrying = np.full(self.n, -1, dtype=np.int64)  # per robot
+        self.delivered = np.zeros(self.n, dtype=np.int64)
+        self.grasps = np.zeros(self.n, dtype=np.int64)
+        self.robot_collisions = 0
+        self.wall_contacts = 0
+        self.fallen = np.zeros(self.n, dtype=bool)
+        self.command_stats = CommandStats(per_robot_non_finite=np.zeros(self.n, dtype=np.int64))
+        self._in_throat = np.full(self.n, -1, dtype=np.int64)
+        return self._observe(np.empty((0, 7)))
+
+    def step(self, cmd: Command) -> Observation:
+        if self.physics is None:
+            raise RuntimeError("Simulator.step() called before reset()")
+        if cmd.n != self.n:
+            raise ValueError(f"command has {cmd.n} rows, the world has {self.n} robots")
+        v, w = self._validated(cmd)
+        poses = self.physics.robot_poses()
+        self._radio_out(cmd, poses)
+        self._gripper(np.asarray(cmd.grip, dtype=bool), poses)
+        v_act, w_act = self._actuate(v, w)
+        contacts = []
+        sub = self.cfg.physics_substeps
+        h = self.dt / sub
+        for _ in range(sub):
+            poses = self.physics.robot_poses()
+            heading = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+            v_world = heading * v_act[:, None]
+            contacts.append(self.physics.step(v_world, w_act, self._carried_velocity(poses, v_world, w_act), h))
+        self.tick += 1
+        self.t = self.tick * self.dt
+        self._snap_carried()
+        return self._observe(np.concatenate(contacts) if contacts else np.empty((0, 7)))
+
+    def step_dict(self, actions: dict[str, dict[str, object]]) -> dict[str, Observation]:
+        """PettingZoo-style step: ``{agent: {"v":..., "w":..., "grip":..., "tx": bytes|None}}``.
+
+        Agents missing from ``actions`` stand still.  Returns one observation per agent.
+        """
+        cmd = Command.zeros(self.n, PACKET_LEN)
+        for name, act in actions.items():
+            i = self.agents.index(name)
+            cmd.v[i] = float(act.get("v", 0.0))  # type: ignore[arg-type]
+            cmd.w[i] = float(act.get("w", 0.0))  # type: ignore[arg-type]
+            cmd.grip[i] = bool(act.get("grip", False))
+            tx = act.get("tx")
+            if tx is not None:
+                cmd.tx[i] = True
+                cmd.tx_packets[i] = np.frombuffer(bytes(tx), dtype=np.uint8)  # type: ignore[arg-type]
+        obs = self.step(cmd)
+        return {name: obs.row(i) for i, name in enumerate(self.agents)}
+
+    # -- command handling ---------------------------------------------------------------------------
+    def _validated(self, cmd: Command) -> tuple[np.ndarray, np.ndarray]:
+        r = self.cfg.robots
+        v = np.asarray(cmd.v, dtype=float)
+        w = np.asarray(cmd.w, dtype=float)
+        bad = ~(np.isfinite(v) & np.isfinite(w))
+        if bad.any():
+            self.command_stats.non_finite += int(bad.sum())
+            self.command_stats.per_robot_non_finite += bad
+            v = np.where(bad, 0.0, v)
+            w = np.where(bad, 0.0, w)
+        vc = np.clip(v, -r.max_speed, r.max_speed)
+        wc = np.clip(w, -r.max_turn_rate, r.max_turn_rate)
+        self.command_stats.clamped += int(((vc != v) | (wc != w)).sum())
+        return vc, wc
+
+    def _actuate(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = self.cfg.actuation
+        g = self.rngs["actuation"]
+        moving = (v != 0.0) | (w != 0.0)
+        v_act = v * self.hw.speed_gain * (1.0 + g.normal(0.0, a.speed_noise, size=self.n))
+        w_act = w * self.hw.steer_gain + self.hw.drift * v_act + g.normal(0.0, a.turn_noise, size=self.n)
+        stop = ~moving | self.fallen
+        return np.where(stop, 0.0, v_act), np.where(stop, 0.0, w_act)
+
+    def _radio_out(self, cmd: Command, poses: np.ndarray) -> None:
+        tx = np.asarray(cmd.tx, dtype=bool) & ~self.fallen
+        if not tx.any():
+            return
+        senders = np.flatnonzero(tx)
+        packets = np.asarray(cmd.tx_packets, dtype=np.uint8)[senders]
+        self.medium.transmit(self.tick, senders, packets, poses[:, :2], cKDTree(poses[:, :2]), self.rngs["radio"])
+
+    # -- gripper ------------------------------------------------------------------------------------
+    def _gripper(self, grip: np.ndarray, poses: np.ndarray) -> None:
+        drop = (~grip) & (self.carrying >= 0)
+        for i in np.flatnonzero(drop):
+            j = int(self.carrying[i])
+            xy = poses[i, :2] + rotate(self.geom.carry_offset, poses[i, 2])
+            self.physics.set_puck_carried(j, False)  # type: ignore[union-attr]
+            self.physics.place_puck(j, xy, np.zeros(2))  # type: ignore[union-attr]
+            self.carried_by[j] = -1
+            self.carrying[i] = -1
+            if points_in_boxes(xy[None, :], self.home)[0]:
+                self.delivered[i] += 1
+        take = grip & (self.carrying < 0) & (self._in_throat >= 0)
+        for i in np.flatnonzero(take):
+            j = int(self._in_throat[i])
+            if self.carried_by[j] >= 0:
+                continue
+            self.carried_by[j] = i
+            self.carrying[i] = j
+            self.grasps[i] += 1
+            self.physics.set_puck_carried(j, True)  # type: ignore[union-attr]
+
+    def _carried_velocity(self, poses: np.ndarray, v_world: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+        if self.p == 0:
+            return None
+        loose_v = self.physics.puck_velocities()  # type: ignore[union-attr]
+        held = self.carried_by >= 0
+        if held.any():
+            i = self.carried_by[held]
+            arm = rotate(self.geom.carry_offset, poses[i, 2])
+            loose_v[held] = v_world[i] + w[i, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
+        return loose_v
+
+    def _snap_carried(self) -> None:
+        held = np.flatnonzero(self.carried_by >= 0)
+        if held.size == 0:
+            return
+        poses = self.physics.robot_poses()  # type: ignore[union-attr]
+        vel = self.physics.robot_velocities()  # type: ignore[union-attr]
+        for j in held:
+            i = int(self.carried_by[j])
+            xy = poses[i, :2] + rotate(self.geom.carry_offset, poses[i, 2])
+            self.physics.place_puck(int(j), xy, vel[i, :2])  # type: ignore[union-attr]
+
+    # -- sensing ------------------------------------------------------------------------------------
+    def _observe(self, contacts: np.ndarray) -> Observation:
+        ph = self.physics
+        assert ph is not None
+        poses = ph.robot_poses()
+        n = self.n
+        tree = cKDTree(poses[:, :2]) if n else None
+        g = self.rngs["sensors"]
+        self.fallen |= points_in_boxes(poses[:, :2], self.edges) if self.edges.size else False
+        ir = self.sensors.ir(poses, tree, g) if n else np.empty((0, 2))
+        puck_xy = ph.puck_positions()
+        loose = self.carried_by < 0
+        puck_tree = cKDTree(puck_xy) if self.p else None
+        beam, self._in_throat = self.sensors.beams(poses, puck_xy, loose, self.carried_by, puck_tree)
+        ground = self.sensors.ground(poses)
+        bump = np.zeros((n, 4), dtype=bool)
+        tips = np.zeros((n, 2), dtype=bool)
+        self._contacts(contacts, poses, bump, tips)
+        new_fix = self.fixes.update(self.t, poses, self.rngs["position"])
+        rx_robot, rx_packets = self.medium.deliver(self.tick)
+        return Observation(
+            t=self.t,
+            ir=ir,
+            bump=bump,
+            fork_tip=tips,
+            beam=beam,
+            ground=ground,
+            holding=self.carrying >= 0,
+            pose=self.fixes.pose.copy(),
+            pose_t=self.fixes.t.copy(),
+            pose_new=new_fix,
+            rx_robot=rx_robot,
+            rx_packets=rx_packets,
+        )
+
+    def _contacts(self, contacts: np.ndarray, poses: np.ndarray, bump: np.ndarray, tips: np.ndarray) -> None:
+        if contacts.shape[0] == 0:
+            return
+        ph = self.physics
+        assert ph is not None
+        ka = ph.kind_of_rows(contacts[:, 0])
+        kb = ph.kind_of_rows(contacts[:, 1])
+        first = contacts[:, 2] > 0
+        rr = (ka >= 0) & (kb >= 0)
+        rw = ((ka >= 0) & (kb == -1)) | ((kb >= 0) & (ka == -1))
+        # Each substep reports the same arbiter again; count only its first contact.
+        self.robot_collisions += int((first & rr).sum())
+        self.wall_contacts += int((first & rw).sum())
+        a_side = (ka >= 0) & (kb >= -1)
+        b_side = (kb >= 0) & (ka >= -1)
+        idx = np.concatenate([ka[a_side], kb[b_side]])
+        pts = np.concatenate([contacts[a_side, 3:5], contacts[b_side, 5:7]])
+        self.sensors.switches_from_contacts(poses, idx, pts, bump, tips)
+
+    def ground_truth(self) -> GroundTruth:
+        ph = self.physics
+        assert ph is not None
+        puck_xy = ph.puck_positions()
+        return GroundTruth(
+            t=self.t,
+            tick=self.tick,
+            poses=ph.robot_poses(),
+            velocities=ph.robot_velocities(),
+            puck_xy=puck_xy,
+            puck_carrier=self.carried_by.copy(),
+            puck_in_home=points_in_boxes(puck_xy, self.home) & (self.carried_by < 0),
+            delivered=self.delivered.copy(),
+            grasps=self.grasps.copy(),
+            robot_collisions=self.robot_collisions,
+            wall_contacts=self.wall_contacts,
+            fallen=self.fallen.copy(),
+        )
