@@ -149,6 +149,7 @@ class ActuationConfig:
 class SimConfig:
     seed: int = param(0, "Seed of the run's SeedSequence.", low=0, high=2**63 - 1)
     physics_substeps: int = param(2, "Physics steps per control tick.", low=1, high=50)
+    physics_iterations: int = param(6, "Constraint-solver iterations per physics step (pymunk).", low=1, high=100)
     arena: ArenaConfig = field(default_factory=ArenaConfig)
     robots: RobotConfig = field(default_factory=RobotConfig)
     pucks: PuckConfig = field(default_factory=PuckConfig)
@@ -163,7 +164,8 @@ class SimConfig:
 
     def validate(self, prefix: str) -> None:
         x, y, r = self.pucks.pile
-        if self.pucks.count and not (0 <= x - r and x + r <= self.arena.width and 0 <= y - r and y + r <= self.arena.height):
+        inside = 0 <= x - r and x + r <= self.arena.width and 0 <= y - r and y + r <= self.arena.height
+        if self.pucks.count and not inside:
             raise ConfigError(f"{prefix}pucks.pile: pile lies outside the arena")
         if self.robots.fork_length >= self.robots.length:
             raise ConfigError(f"{prefix}robots.fork_length: must be shorter than robots.length")

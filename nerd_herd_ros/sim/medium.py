@@ -22,6 +22,10 @@ from nerd_herd_ros.sim.config import RadioConfig
 from nerd_herd_ros.sim.geometry import wrap_angle
 
 
+#: Below this many sender-receiver pairs, brute force beats a k-d tree query.
+_BRUTE_FORCE_PAIRS = 50000
+
+
 class PositionFixes:
     def __init__(self, cfg: RadioConfig, phase: np.ndarray) -> None:
         self.cfg = cfg
@@ -69,12 +73,17 @@ class BroadcastMedium:
                  tree: cKDTree | None, rng: np.random.Generator) -> None:
         if senders.shape[0] == 0 or tree is None:
             return
-        lists = tree.query_ball_point(true_xy[senders], self.cfg.range)
-        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=senders.shape[0])
-        if lengths.sum() == 0:
-            return
-        src = np.repeat(np.arange(senders.shape[0]), lengths)
-        rx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
+        n = true_xy.shape[0]
+        if senders.shape[0] * n <= _BRUTE_FORCE_PAIRS:
+            d2 = ((true_xy[senders][:, None, :] - true_xy[None, :, :]) ** 2).sum(axis=2)
+            src, rx = np.nonzero(d2 <= self.cfg.range ** 2)
+        else:
+            lists = tree.query_ball_point(true_xy[senders], self.cfg.range)
+            lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=senders.shape[0])
+            if lengths.sum() == 0:
+                return
+            src = np.repeat(np.arange(senders.shape[0]), lengths)
+            rx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
         keep = rx != senders[src]
         src, rx = src[keep], rx[keep]
         m = rx.shape[0]

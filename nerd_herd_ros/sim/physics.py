@@ -41,6 +41,7 @@ class Physics:
         space.gravity = (0.0, 0.0)
         space.damping = cfg.pucks.ground_damping
         space.sleep_time_threshold = float("inf")
+        space.iterations = cfg.physics_iterations
         self.space = space
         self._add_walls()
         self.robots = [self._add_robot(pose) for pose in robot_poses]
@@ -64,8 +65,8 @@ class Physics:
         self._body_kind = np.full(self.n_bodies, -1, dtype=np.int64)  # index into robots or -2-puck index
         self._body_kind[self.robot_rows] = np.arange(self.n)
         self._body_kind[self.puck_rows] = -2 - np.arange(self.p)
-        self._id_lookup_keys = ids
         self._id_sort = np.argsort(ids)
+        self._id_keys = ids[self._id_sort]
         self._write = np.zeros((self.n_bodies, self._write_layout.float_stride))
         self.state = np.zeros((self.n_bodies, self._read_layout.float_stride))
         self.read()
@@ -148,25 +149,27 @@ class Physics:
     def puck_velocities(self) -> np.ndarray:
         return self.state[self.puck_rows][:, self._col(_BF.VELOCITY)].copy()
 
-    def step(self, v_world: np.ndarray, w: np.ndarray, puck_v: np.ndarray | None, dt: float) -> np.ndarray:
-        """Set robot velocities ``(n, 2)``/``(n,)`` and carried-puck velocities, step ``dt``.
+    def step(self, v_world: np.ndarray, w: np.ndarray, puck_v: np.ndarray | None, dt: float,
+             substeps: int) -> np.ndarray:
+        """Set robot velocities ``(n, 2)``/``(n,)`` and carried-puck velocities, then advance ``dt``.
 
-        Returns the contacts of this step as an ``(k, 7)`` array of rows
-        ``body_a_row, body_b_row, first_contact, ax, ay, bx, by`` (native rows; -1 for static).
+        The motors set the velocities once per control tick; the ``substeps``
+        physics steps in between let contacts act on them.  Returns the
+        contacts at the end of the tick as ``(k, 7)`` rows ``body_a_row,
+        body_b_row, first_contact, ax, ay, bx, by`` (native rows; -1 for static).
         """
-        vel = self._col(_BF.VELOCITY, self._write_layout)
-        ang = self._col(_BF.ANGULAR_VELOCITY, self._write_layout)
-        rvel = self._col(_BF.VELOCITY)
-        rang = self._col(_BF.ANGULAR_VELOCITY)
-        self._write[:, vel] = self.state[:, rvel]
-        self._write[:, ang] = self.state[:, rang]
-        self._write[self.robot_rows, vel] = v_world
-        self._write[self.robot_rows, ang] = w[:, None]
+        w_lay = self._write_layout
+        self._write[:, self._col(_BF.VELOCITY, w_lay)] = self.state[:, self._col(_BF.VELOCITY)]
+        self._write[:, self._col(_BF.ANGULAR_VELOCITY, w_lay)] = self.state[:, self._col(_BF.ANGULAR_VELOCITY)]
+        self._write[self.robot_rows, self._col(_BF.VELOCITY, w_lay)] = v_world
+        self._write[self.robot_rows, self._col(_BF.ANGULAR_VELOCITY, w_lay)] = w[:, None]
         if puck_v is not None:
-            self._write[self.puck_rows, vel] = puck_v
+            self._write[self.puck_rows, self._col(_BF.VELOCITY, w_lay)] = puck_v
         self._wbuf.set_float_buf(self._write)
         batch.set_space_bodies(self.space, _WRITE, self._wbuf)
-        self.space.step(dt)
+        h = dt / substeps
+        for _ in range(substeps):
+            self.space.step(h)
         self.read()
         return self.contacts()
 
@@ -188,9 +191,8 @@ class Physics:
         return np.column_stack([a, b, first, pa, pb])
 
     def _rows_of(self, ids: np.ndarray) -> np.ndarray:
-        keys = self._id_lookup_keys[self._id_sort]
-        pos = np.searchsorted(keys, ids)
-        pos = np.clip(pos, 0, keys.shape[0] - 1)
+        keys = self._id_keys
+        pos = np.minimum(np.searchsorted(keys, ids), keys.shape[0] - 1)
         found = keys[pos] == ids
         return np.where(found, self._id_sort[pos], -1).astype(float)
 

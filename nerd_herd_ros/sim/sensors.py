@@ -32,7 +32,11 @@ from nerd_herd_ros.contract import (
 )
 from nerd_herd_ros.sim.body import BodyGeometry, Hardware
 from nerd_herd_ros.sim.config import SimConfig
-from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, ray_circle, ray_exit_box, rotate, to_body_frame
+from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, rotate, to_body_frame
+
+
+#: Below this many robot-puck pairs, brute force beats a k-d tree query.
+_BRUTE_FORCE_PAIRS = 20000
 
 
 class SensorModel:
@@ -52,40 +56,52 @@ class SensorModel:
     def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator) -> np.ndarray:
         n = poses.shape[0]
         k = self.ray_angles.shape[0]
-        origins = poses[:, None, :2] + rotate(self.geom.ir_origins[None, :, :], poses[:, 2, None])  # (n, 2, 2)
-        angles = poses[:, 2, None, None] + self.ray_angles[None, None, :]  # (n, 1, k)
-        angles = np.broadcast_to(angles, (n, 2, k))
-        dirs = np.stack([np.cos(angles), np.sin(angles)], axis=-1)  # (n, 2, k, 2)
-        o = np.broadcast_to(origins[:, :, None, :], (n, 2, k, 2)).reshape(-1, 2)
-        d = dirs.reshape(-1, 2)
-        dist = ray_exit_box(o, d, self.cfg.arena.width, self.cfg.arena.height)
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        ob = self.geom.ir_origins  # (2, 2) body frame
+        ox = poses[:, 0, None] + c[:, None] * ob[None, :, 0] - s[:, None] * ob[None, :, 1]  # (n, 2)
+        oy = poses[:, 1, None] + s[:, None] * ob[None, :, 0] + c[:, None] * ob[None, :, 1]
+        ca, sa = np.cos(self.ray_angles), np.sin(self.ray_angles)
+        dx = (c[:, None] * ca - s[:, None] * sa)[:, None, :]  # (n, 1, k): both sensors point forward
+        dy = (s[:, None] * ca + c[:, None] * sa)[:, None, :]
+        ox3, oy3 = ox[:, :, None], oy[:, :, None]  # (n, 2, 1)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            tx = np.where(dx > 0, (self.cfg.arena.width - ox3) / dx, np.where(dx < 0, -ox3 / dx, np.inf))
+            ty = np.where(dy > 0, (self.cfg.arena.height - oy3) / dy, np.where(dy < 0, -oy3 / dy, np.inf))
+        dist = np.maximum(np.minimum(tx, ty), 0.0)  # (n, 2, k)
         if self.obstacles.shape[0]:
-            dist = np.minimum(dist, ray_boxes(o, d, self.obstacles))
-        dist = dist.reshape(n, 2 * k)
-        if tree is not None and n > 1:
-            pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
-            if pairs.shape[0]:
-                src = np.concatenate([pairs[:, 0], pairs[:, 1]])
-                dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
-                centers = poses[dst, :2] + self.footprint_dx * np.column_stack(
-                    [np.cos(poses[dst, 2]), np.sin(poses[dst, 2])]
-                )
-                rays = 2 * k
-                ro = np.broadcast_to(origins[src][:, :, None, :], (src.shape[0], 2, k, 2)).reshape(-1, 2)
-                rd = dirs[src].reshape(-1, 2)
-                rc = np.repeat(centers, rays, axis=0)
-                hit = ray_circle(ro, rd, rc, self.footprint_r).reshape(-1, rays)
-                best = np.full((n, rays), np.inf)
+            o = np.stack([np.broadcast_to(ox3, dist.shape), np.broadcast_to(oy3, dist.shape)], axis=-1).reshape(-1, 2)
+            d = np.stack([np.broadcast_to(dx, dist.shape), np.broadcast_to(dy, dist.shape)], axis=-1).reshape(-1, 2)
+            dist = np.minimum(dist, ray_boxes(o, d, self.obstacles).reshape(dist.shape))
+        if n > 1:
+            src, dst = self._robot_pairs(poses, tree)
+            if src.shape[0]:
+                cx = poses[dst, 0] + self.footprint_dx * c[dst]
+                cy = poses[dst, 1] + self.footprint_dx * s[dst]
+                # Rays of robot src (2 sensors x k rays) against the footprint circle of robot dst.
+                ocx = cx[:, None, None] - ox3[src]
+                ocy = cy[:, None, None] - oy3[src]
+                t_ca = ocx * dx[src] + ocy * dy[src]
+                d2 = ocx * ocx + ocy * ocy - t_ca * t_ca
+                r2 = self.footprint_r ** 2
+                half = np.sqrt(np.maximum(r2 - d2, 0.0))
+                hit = np.where((d2 <= r2) & (t_ca + half >= 0.0), np.maximum(t_ca - half, 0.0), np.inf)
+                best = np.full(dist.shape, np.inf)
                 np.minimum.at(best, src, hit)
                 dist = np.minimum(dist, best)
-        ranges = dist.reshape(n, 2, k).min(axis=2)
-        s = self.cfg.sensors
-        if s.ir_noise > 0:
-            ranges = ranges + rng.normal(0.0, s.ir_noise, size=ranges.shape)
-        ranges = np.maximum(ranges, 0.0)
-        if s.ir_dropout > 0:
-            ranges = np.where(rng.uniform(size=ranges.shape) < s.ir_dropout, np.inf, ranges)
+        ranges = dist.min(axis=2)
+        sc = self.cfg.sensors
+        if sc.ir_noise > 0:
+            ranges = np.maximum(ranges + rng.normal(0.0, sc.ir_noise, size=ranges.shape), 0.0)
+        if sc.ir_dropout > 0:
+            ranges = np.where(rng.uniform(size=ranges.shape) < sc.ir_dropout, np.inf, ranges)
         return np.where(ranges <= self.hw.ir_range, ranges, np.inf)
+
+    def _robot_pairs(self, poses: np.ndarray, tree: cKDTree | None) -> tuple[np.ndarray, np.ndarray]:
+        """Ordered pairs (src, dst) of distinct robots closer than the IR reach."""
+        if tree is None:
+            tree = cKDTree(poses[:, :2])
+        pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
+        return np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
 
     # -- break-beams ----------------------------------------------------------------------------------
     def beams(self, poses: np.ndarray, puck_xy: np.ndarray, loose: np.ndarray, carried_by: np.ndarray,
@@ -100,13 +116,22 @@ class SensorModel:
         if puck_tree is None or n == 0:
             return beams, in_throat
         g = self.geom
-        fork_center = poses[:, :2] + rotate(np.array([(g.front + g.tip) / 2.0, 0.0]), poses[:, 2])
-        lists = puck_tree.query_ball_point(fork_center, g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius)
-        lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
-        if lengths.sum() == 0:
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        mid = (g.front + g.tip) / 2.0
+        fork_center = poses[:, :2] + mid * np.column_stack([c, s])
+        reach = g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius
+        if n * puck_xy.shape[0] <= _BRUTE_FORCE_PAIRS:
+            d2 = ((fork_center[:, None, :] - puck_xy[None, :, :]) ** 2).sum(axis=2)
+            robot, puck = np.nonzero(d2 <= reach * reach)
+        else:
+            lists = puck_tree.query_ball_point(fork_center, reach)
+            lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+            if lengths.sum() == 0:
+                return beams, in_throat
+            robot = np.repeat(np.arange(n), lengths)
+            puck = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
+        if robot.shape[0] == 0:
             return beams, in_throat
-        robot = np.repeat(np.arange(n), lengths)
-        puck = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
         ok = loose[puck]
         robot, puck = robot[ok], puck[ok]
         local = to_body_frame(puck_xy[puck], poses[robot])

@@ -109,18 +109,14 @@ class Simulator:
         self._radio_out(cmd, poses)
         self._gripper(np.asarray(cmd.grip, dtype=bool), poses)
         v_act, w_act = self._actuate(v, w)
-        contacts = []
-        sub = self.cfg.physics_substeps
-        h = self.dt / sub
-        for _ in range(sub):
-            poses = self.physics.robot_poses()
-            heading = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
-            v_world = heading * v_act[:, None]
-            contacts.append(self.physics.step(v_world, w_act, self._carried_velocity(poses, v_world, w_act), h))
+        heading = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+        v_world = heading * v_act[:, None]
+        contacts = self.physics.step(v_world, w_act, self._carried_velocity(poses, v_world, w_act), self.dt,
+                                     self.cfg.physics_substeps)
         self.tick += 1
         self.t = self.tick * self.dt
         self._snap_carried()
-        return self._observe(np.concatenate(contacts) if contacts else np.empty((0, 7)))
+        return self._observe(contacts)
 
     def step_dict(self, actions: dict[str, dict[str, object]]) -> dict[str, Observation]:
         """PettingZoo-style step: ``{agent: {"v":..., "w":..., "grip":..., "tx": bytes|None}}``.
@@ -171,7 +167,7 @@ class Simulator:
             return
         senders = np.flatnonzero(tx)
         packets = np.asarray(cmd.tx_packets, dtype=np.uint8)[senders]
-        self.medium.transmit(self.tick, senders, packets, poses[:, :2], cKDTree(poses[:, :2]), self.rngs["radio"])
+        self.medium.transmit(self.tick, senders, packets, poses[:, :2], self._tree, self.rngs["radio"])
 
     # -- gripper ------------------------------------------------------------------------------------
     def _gripper(self, grip: np.ndarray, poses: np.ndarray) -> None:
@@ -224,6 +220,7 @@ class Simulator:
         poses = ph.robot_poses()
         n = self.n
         tree = cKDTree(poses[:, :2]) if n else None
+        self._tree = tree  # poses do not change until the next step: the radio reuses it
         g = self.rngs["sensors"]
         self.fallen |= points_in_boxes(poses[:, :2], self.edges) if self.edges.size else False
         ir = self.sensors.ir(poses, tree, g) if n else np.empty((0, 2))
