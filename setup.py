@@ -23,12 +23,13 @@ setup(
     maintainer_email="nerd-herd@example.org",
     python_requires=">=3.10",
     packages=find_packages(exclude=["test", "test.*", "build*", "install*", "log*"]),
-    package_data={package_name: ["config/*.yaml"]},
+    package_data={package_name: ["config/*.yaml", "config/*/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         # glob() of a missing or empty folder is [], which setuptools accepts.
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
+        ("share/" + package_name + "/config/behaviors", sorted(glob("config/behaviors/*.yaml"))),
         ("share/" + package_name + "/launch", sorted(glob("launch/*.py"))),
     ],
     install_requires=[

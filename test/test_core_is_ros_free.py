@@ -3,7 +3,10 @@
 Every ``.py`` file under ``nerd_herd_ros/`` is parsed (not imported) and any
 import of rclpy, a rosidl module, a message/service package (top-level name
 ending in ``_msgs`` or ``_srvs``) or launch/launch_ros is reported with file and
-line.  Only the adapters (sim_node, behavior_node, learner_node) may use ROS.
+line.  Only the adapters (sim_node, behavior_node, learner_node) and the
+shared adapter glue in ``nerd_herd_ros/ros/`` (parameter declaration, time and
+message conversion, the fleet runner and recorder) may use ROS; everything
+else under ``nerd_herd_ros/`` -- the algorithms and the simulator core -- may not.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ from pathlib import Path
 import pytest
 
 CORE = Path(__file__).resolve().parent.parent / "nerd_herd_ros"
+#: The one subpackage of nerd_herd_ros that is ROS glue, not core.
+GLUE = CORE / "ros"
 
 FORBIDDEN_EXACT = frozenset({"rclpy", "launch", "launch_ros"})
 
@@ -101,7 +106,16 @@ def test_core_exists() -> None:
 def test_core_is_ros_free() -> None:
     offenders = []
     for path in sorted(CORE.rglob("*.py")):
+        if GLUE in path.parents:
+            continue
         rel = path.relative_to(CORE.parent)
         for line, module in ros_imports(path.read_text(encoding="utf-8"), str(path)):
             offenders.append(f"{rel}:{line}: imports {module}")
     assert not offenders, "the core must not import ROS:\n" + "\n".join(offenders)
+
+
+def test_glue_is_only_the_ros_subpackage() -> None:
+    """The exemption covers nerd_herd_ros/ros/ and nothing else (e.g. not nerd_herd_ros/ros_core.py)."""
+    exempt = [p for p in CORE.rglob("*.py") if GLUE in p.parents]
+    assert all(p.is_relative_to(GLUE) for p in exempt)
+    assert not any(p.is_relative_to(GLUE) for p in (CORE / "sim").rglob("*.py"))
