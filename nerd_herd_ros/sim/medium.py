@@ -21,7 +21,6 @@ from scipy.spatial import cKDTree
 from nerd_herd_ros.sim.config import RadioConfig
 from nerd_herd_ros.sim.geometry import wrap_angle
 
-
 #: Below this many sender-receiver pairs, brute force beats a k-d tree query.
 _BRUTE_FORCE_PAIRS = 50000
 

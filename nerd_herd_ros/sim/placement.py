@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from nerd_herd_ros.params import ConfigError
-from nerd_herd_ros.sim.geometry import boxes_array
 from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.sim.geometry import boxes_array
 
 
 class _Grid:

@@ -34,7 +34,6 @@ from nerd_herd_ros.sim.body import BodyGeometry, Hardware
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, rotate, to_body_frame
 
-
 #: Below this many robot-puck pairs, brute force beats a k-d tree query.
 _BRUTE_FORCE_PAIRS = 20000
 
@@ -55,7 +54,6 @@ class SensorModel:
     # -- forward IR ---------------------------------------------------------------------------------
     def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator) -> np.ndarray:
         n = poses.shape[0]
-        k = self.ray_angles.shape[0]
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         ob = self.geom.ir_origins  # (2, 2) body frame
         ox = poses[:, 0, None] + c[:, None] * ob[None, :, 0] - s[:, None] * ob[None, :, 1]  # (n, 2)

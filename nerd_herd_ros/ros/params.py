@@ -1,0 +1,62 @@
+"""Declare a config dataclass as ROS parameters and read it back, validated.
+
+Each leaf field becomes one parameter (dotted name, e.g. ``robots.count``) with
+the field's default and a ``ParameterDescriptor`` carrying its description and
+range.  Parameters are declared with dynamic typing so a params file may write
+``width: 5`` for a float; the values are then validated by
+:func:`nerd_herd_ros.params.build`, whose errors name the field.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+
+from nerd_herd_ros.params import ConfigError, LeafSpec, build, leaf_specs, unflatten
+
+T = TypeVar("T")
+
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+def descriptor(spec: LeafSpec) -> ParameterDescriptor:
+    text = spec.description
+    if spec.choices:
+        text += f" One of: {', '.join(spec.choices)}."
+    d = ParameterDescriptor(description=text, dynamic_typing=True)
+    if spec.kind is float and spec.low is not None and spec.high is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind is int and spec.low is not None and spec.high is not None:
+        lo = max(int(spec.low), _INT64[0])
+        hi = min(int(spec.high), _INT64[1])
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    return d
+
+
+def declare(node: Node, cls: type, prefix: str = "") -> list[LeafSpec]:
+    """Declare every leaf of ``cls`` on ``node`` under ``prefix``; returns the specs."""
+    specs = leaf_specs(cls)
+    for spec in specs:
+        try:
+            node.declare_parameter(prefix + spec.name, spec.default, descriptor(spec))
+        except Exception as exc:  # rclpy raises several exception types for bad overrides
+            raise ConfigError(f"{prefix}{spec.name}: {exc}") from exc
+    return specs
+
+
+def read(node: Node, cls: type[T], prefix: str = "") -> T:
+    """Build ``cls`` from the node's current parameter values (raises ConfigError)."""
+    flat: dict[str, Any] = {}
+    for spec in leaf_specs(cls):
+        value = node.get_parameter(prefix + spec.name).value
+        flat[spec.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+    return build(cls, unflatten(flat))
+
+
+def declare_value(node: Node, name: str, default: Any, description: str, *,
+                  low: float | None = None, high: float | None = None) -> Any:
+    """Declare one node-level parameter with a descriptor and return its value."""
+    spec = LeafSpec(name, type(default), default, description, low, high, None)
+    return node.declare_parameter(name, default, descriptor(spec)).value
