@@ -106,8 +106,9 @@ class Physics:
             s.friction = 0.4
             s.elasticity = 0.0
             s.collision_type = ROBOT_CT
-        body.position = (float(pose[0]), float(pose[1]))
+        # Angle first: chipmunk rotates about the centre of gravity, which the prongs move off the origin.
         body.angle = float(pose[2])
+        body.position = (float(pose[0]), float(pose[1]))
         self.space.add(body, *shapes)
         return body
 
@@ -204,6 +205,15 @@ class Physics:
     def set_puck_carried(self, j: int, carried: bool) -> None:
         for shape in self.pucks[j].shapes:
             shape.sensor = carried
+
+    def place_robot(self, i: int, pose: np.ndarray) -> None:
+        body = self.robots[i]
+        body.angle = float(pose[2])
+        body.position = (float(pose[0]), float(pose[1]))
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        self.read()
 
     def place_puck(self, j: int, xy: np.ndarray, v: np.ndarray) -> None:
         body = self.pucks[j]

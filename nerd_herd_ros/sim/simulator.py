@@ -48,8 +48,8 @@ class GroundTruth:
     puck_in_home: np.ndarray  # (p,) bool
     delivered: np.ndarray  # (n,) pucks each robot dropped inside home, cumulative
     grasps: np.ndarray  # (n,) cumulative
-    robot_collisions: int  # new robot-robot contacts, cumulative
-    wall_contacts: int  # new robot-wall/obstacle contacts, cumulative
+    robot_collisions: int  # robot pairs that came into contact, cumulative
+    wall_contacts: int  # robots that came into contact with a wall or obstacle, cumulative
     fallen: np.ndarray  # (n,) bool: robot drove off a drop-off edge
 
 
@@ -97,6 +97,7 @@ class Simulator:
         self.fallen = np.zeros(self.n, dtype=bool)
         self.command_stats = CommandStats(per_robot_non_finite=np.zeros(self.n, dtype=np.int64))
         self._in_throat = np.full(self.n, -1, dtype=np.int64)
+        self._touching_pairs = self._touching_walls = np.empty(0, dtype=np.int64)
         return self._observe(np.empty((0, 7)))
 
     def step(self, cmd: Command) -> Observation:
@@ -135,6 +136,21 @@ class Simulator:
                 cmd.tx_packets[i] = np.frombuffer(bytes(tx), dtype=np.uint8)  # type: ignore[arg-type]
         obs = self.step(cmd)
         return {name: obs.row(i) for i, name in enumerate(self.agents)}
+
+    def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
+        """Move robot ``i`` to a pose (scenario set-up: experiments with given initial conditions, tests)."""
+        self.physics.place_robot(i, np.array([x, y, theta]))  # type: ignore[union-attr]
+        self._tree = cKDTree(self.physics.robot_poses()[:, :2])  # type: ignore[union-attr]
+
+    def place_puck(self, j: int, x: float, y: float) -> None:
+        """Move loose puck ``j`` to a position (scenario set-up)."""
+        if self.carried_by[j] >= 0:
+            raise ValueError(f"puck {j} is carried by robot {self.carried_by[j]}")
+        self.physics.place_puck(j, np.array([x, y]), np.zeros(2))  # type: ignore[union-attr]
+
+    def observe(self) -> Observation:
+        """Sense the current state again without stepping (after placing robots or pucks)."""
+        return self._observe(np.empty((0, 7)))
 
     # -- command handling ---------------------------------------------------------------------------
     def _validated(self, cmd: Command) -> tuple[np.ndarray, np.ndarray]:
@@ -251,17 +267,20 @@ class Simulator:
 
     def _contacts(self, contacts: np.ndarray, poses: np.ndarray, bump: np.ndarray, tips: np.ndarray) -> None:
         if contacts.shape[0] == 0:
+            self._touching_pairs = self._touching_walls = np.empty(0, dtype=np.int64)
             return
         ph = self.physics
         assert ph is not None
         ka = ph.kind_of_rows(contacts[:, 0])
         kb = ph.kind_of_rows(contacts[:, 1])
-        first = contacts[:, 2] > 0
         rr = (ka >= 0) & (kb >= 0)
         rw = ((ka >= 0) & (kb == -1)) | ((kb >= 0) & (ka == -1))
-        # Each substep reports the same arbiter again; count only its first contact.
-        self.robot_collisions += int((first & rr).sum())
-        self.wall_contacts += int((first & rw).sum())
+        # A collision is a touching pair that was not touching at the end of the previous tick.
+        pairs = np.unique(np.minimum(ka[rr], kb[rr]) * self.n + np.maximum(ka[rr], kb[rr]))
+        walls = np.unique(np.where(ka[rw] >= 0, ka[rw], kb[rw]))
+        self.robot_collisions += int(np.setdiff1d(pairs, self._touching_pairs, assume_unique=True).shape[0])
+        self.wall_contacts += int(np.setdiff1d(walls, self._touching_walls, assume_unique=True).shape[0])
+        self._touching_pairs, self._touching_walls = pairs, walls
         a_side = (ka >= 0) & (kb >= -1)
         b_side = (kb >= 0) & (ka >= -1)
         idx = np.concatenate([ka[a_side], kb[b_side]])
