@@ -51,6 +51,9 @@ def read(node: Node, cls: type[T], prefix: str = "") -> T:
     flat: dict[str, Any] = {}
     for spec in leaf_specs(cls):
         value = node.get_parameter(prefix + spec.name).value
+        if value is None:
+            # rcl's YAML parser turns an empty sequence ("obstacles: []") into an unset parameter.
+            value = [] if isinstance(spec.default, list) else spec.default
         flat[spec.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
     return build(cls, unflatten(flat))
 

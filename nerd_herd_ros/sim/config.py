@@ -53,7 +53,7 @@ class RobotConfig:
     width: float = param(0.20, "Robot chassis width, metres.", low=0.05, high=2.0)
     fork_length: float = param(0.08, "Length of the fork prongs in front of the chassis, metres.", low=0.02, high=0.5)
     fork_gap: float = param(0.08, "Clear gap between the fork prongs (the jaw), metres.", low=0.03, high=0.5)
-    mass: float = param(3.0, "Robot mass, kg.", low=0.1, high=100.0)
+    mass: float = param(3.0, "Robot mass, kg (sets how hard robots push each other).", low=0.1, high=100.0)
     max_speed: float = param(0.15, "Speed limit, m/s (the thesis's robots moved slowly).", low=0.01, high=5.0)
     max_turn_rate: float = param(1.2, "Turn-rate limit, rad/s.", low=0.05, high=20.0)
     start: str = param(

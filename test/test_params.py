@@ -1,0 +1,118 @@
+"""Typed parameters: YAML envelopes, overrides, the shipped default world, the radio codec."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from nerd_herd_ros.params import ConfigError, build, flatten, leaf_specs, merge_overrides, ros_parameters
+from nerd_herd_ros.radio import PACKET_LEN, NeighborTable, decode, encode, split_payload
+from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.worldfile import default_world_yaml, load_world
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_shipped_world_file_is_the_default_world() -> None:
+    shipped = (REPO / "config" / "world.yaml").read_text()
+    assert shipped == default_world_yaml(), "regenerate with: nerd_herd config > config/world.yaml"
+    assert flatten(load_world(REPO / "config" / "world.yaml")) == flatten(SimConfig())
+
+
+def test_every_parameter_is_documented() -> None:
+    for spec in leaf_specs(SimConfig):
+        assert len(spec.description) > 15, spec.name
+
+
+@pytest.mark.parametrize(
+    "document",
+    [
+        {"/**": {"ros__parameters": {"robots": {"count": 7}}}},
+        {"/**": {"ros__parameters": {"robots.count": 7}}},
+        {"sim_node": {"ros__parameters": {"robots": {"count": 7}}}},
+        {"/nh/sim_node": {"ros__parameters": {"robots": {"count": 7}}}},
+        {"robots": {"count": 7}},
+    ],
+)
+def test_params_envelopes(document: dict) -> None:
+    assert build(SimConfig, ros_parameters(document, "sim_node")).robots.count == 7
+
+
+def test_other_nodes_sections_are_ignored() -> None:
+    doc = {"/**": {"ros__parameters": {"robots": {"count": 3}}},
+           "behavior_node": {"ros__parameters": {"robots": {"count": 9}}}}
+    assert build(SimConfig, ros_parameters(doc, "sim_node")).robots.count == 3
+
+
+def test_overrides_and_node_params_in_world_file(tmp_path: Path) -> None:
+    f = tmp_path / "w.yaml"
+    f.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"mode": "free", "arena": {"width": 6}}}}))
+    cfg = load_world(f, {"robots.count": 11})
+    assert cfg.arena.width == 6.0 and isinstance(cfg.arena.width, float) and cfg.robots.count == 11
+
+
+@pytest.mark.parametrize("text", ["robots: [unclosed", "- a\n- b\n"])
+def test_broken_world_files(tmp_path: Path, text: str) -> None:
+    f = tmp_path / "w.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError):
+        load_world(f)
+
+
+def test_missing_world_file() -> None:
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_world("/nonexistent/world.yaml")
+
+
+def test_merge_overrides_nested() -> None:
+    assert merge_overrides({"a": {"b": 1, "c": 2}}, {"a.c": 3}) == {"a": {"b": 1, "c": 3}}
+
+
+# -- radio packets --------------------------------------------------------------------------------
+def test_packet_round_trip() -> None:
+    ids = np.array([0, 7, 300])
+    xy = np.array([[0.0, 0.0], [1.23, 4.56], [-2.5, 10.0]])
+    pk = encode(ids, xy, np.array([0, 1, 255]))
+    assert pk.shape == (3, PACKET_LEN)
+    d = decode(pk)
+    assert d.valid.all() and d.ids.tolist() == [0, 7, 300] and d.state.tolist() == [0, 1, 255]
+    assert np.allclose(d.xy, xy, atol=0.005)
+
+
+def test_every_single_byte_corruption_is_detected() -> None:
+    pk = encode(np.array([5]), np.array([[1.0, 2.0]]), np.array([1]))[0]
+    bad = []
+    for col in range(PACKET_LEN):
+        for flip in range(1, 256):
+            p = pk.copy()
+            p[col] ^= flip
+            bad.append(p)
+    assert not decode(np.array(bad)).valid.any()
+
+
+def test_encode_rejects_nan_positions() -> None:
+    with pytest.raises(ValueError):
+        encode(np.array([1]), np.array([[np.nan, 0.0]]), np.array([0]))
+
+
+def test_split_payload_counts_trailing_bytes() -> None:
+    pk = encode(np.array([1, 2]), np.zeros((2, 2)), np.zeros(2)).tobytes()
+    packets, extra = split_payload(pk + b"\x01\x02")
+    assert packets.shape == (2, PACKET_LEN) and extra == 2
+
+
+def test_neighbor_table_rejects_and_forgets() -> None:
+    table = NeighborTable(own_ids=np.array([0]), max_id=4, stale_after=2.0)
+    good = encode(np.array([1, 2]), np.array([[1.0, 1.0], [2.0, 2.0]]), np.array([0, 1]))
+    spoof = encode(np.array([0]), np.array([[3.0, 3.0]]), np.array([0]))  # claims the receiver's own id
+    unknown = encode(np.array([9]), np.array([[3.0, 3.0]]), np.array([0]))
+    garbled = good[:1].copy()
+    garbled[0, 4] ^= 0x10
+    table.update(0.0, np.zeros(5, dtype=np.int64), np.concatenate([good, spoof, unknown, garbled]))
+    assert table.accepted == 2 and table.rejected == 3
+    assert table.fresh(1.0)[0].tolist() == [False, True, True, False, False]
+    assert table.fresh(3.0)[0].tolist() == [False] * 5
+    assert np.allclose(table.xy[0, 2], [2.0, 2.0])
