@@ -70,10 +70,10 @@ class BroadcastMedium:
 
     def transmit(self, tick: int, senders: np.ndarray, packets: np.ndarray, true_xy: np.ndarray,
                  tree: cKDTree | None, rng: np.random.Generator) -> None:
-        if senders.shape[0] == 0 or tree is None:
+        if senders.shape[0] == 0:
             return
         n = true_xy.shape[0]
-        if senders.shape[0] * n <= _BRUTE_FORCE_PAIRS:
+        if tree is None or senders.shape[0] * n <= _BRUTE_FORCE_PAIRS:
             d2 = ((true_xy[senders][:, None, :] - true_xy[None, :, :]) ** 2).sum(axis=2)
             src, rx = np.nonzero(d2 <= self.cfg.range ** 2)
         else:
@@ -94,8 +94,9 @@ class BroadcastMedium:
         bad = rng.uniform(size=rx.shape[0]) < self.cfg.corruption
         if bad.any():
             rows = np.flatnonzero(bad)
-            cols = rng.integers(0, self.packet_len, size=rows.shape[0])
-            flips = rng.integers(1, 256, size=rows.shape[0]).astype(np.uint8)
+            u = rng.random((rows.shape[0], 2))
+            cols = (u[:, 0] * self.packet_len).astype(np.int64)
+            flips = (1 + u[:, 1] * 255).astype(np.uint8)  # a non-zero XOR mask: the byte really changes
             out[rows, cols] ^= flips
             self.corrupted += int(rows.shape[0])
         order = np.argsort(rx, kind="stable")

@@ -28,7 +28,7 @@ _BF = batch.BodyFields
 _READ = _BF.POSITION | _BF.ANGLE | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
 _WRITE = _BF.VELOCITY | _BF.ANGULAR_VELOCITY
 _AF = batch.ArbiterFields
-_ARB = _AF.BODY_A_ID | _AF.BODY_B_ID | _AF.CONTACT_COUNT | _AF.POINT_A_1 | _AF.POINT_B_1 | _AF.IS_FIRST_CONTACT
+_ARB = _AF.BODY_A_ID | _AF.BODY_B_ID | _AF.POINT_A_1 | _AF.POINT_B_1
 
 
 class Physics:
@@ -65,8 +65,9 @@ class Physics:
         self._body_kind = np.full(self.n_bodies, -1, dtype=np.int64)  # index into robots or -2-puck index
         self._body_kind[self.robot_rows] = np.arange(self.n)
         self._body_kind[self.puck_rows] = -2 - np.arange(self.p)
-        self._id_sort = np.argsort(ids)
-        self._id_keys = ids[self._id_sort]
+        order = np.argsort(ids)
+        self._id_keys = ids[order]
+        self._kind_sorted = self._body_kind[order]
         self._write = np.zeros((self.n_bodies, self._write_layout.float_stride))
         self.state = np.zeros((self.n_bodies, self._read_layout.float_stride))
         self.read()
@@ -181,26 +182,24 @@ class Physics:
         lay = self._arb_layout
         k = ints.shape[0] // lay.int_stride
         if k == 0:
-            return np.empty((0, 7))
+            return np.empty((0, 6))
         ints = ints.reshape(k, lay.int_stride)
         floats = np.frombuffer(self._abuf.float_buf()).reshape(k, lay.float_stride)
-        a = self._rows_of(ints[:, lay[_AF.BODY_A_ID][0]])
-        b = self._rows_of(ints[:, lay[_AF.BODY_B_ID][0]])
-        first = ints[:, lay[_AF.IS_FIRST_CONTACT][0]].astype(float)
-        pa = floats[:, lay[_AF.POINT_A_1][0] : lay[_AF.POINT_A_1][0] + 2]
-        pb = floats[:, lay[_AF.POINT_B_1][0] : lay[_AF.POINT_B_1][0] + 2]
-        return np.column_stack([a, b, first, pa, pb])
+        ab = ints[:, [lay[_AF.BODY_A_ID][0], lay[_AF.BODY_B_ID][0]]]
+        kinds = self._kind_of_ids(ab.ravel()).reshape(k, 2)
+        pa = lay[_AF.POINT_A_1][0]
+        pb = lay[_AF.POINT_B_1][0]
+        out = np.empty((k, 6))
+        out[:, 0:2] = kinds
+        out[:, 2:4] = floats[:, pa : pa + 2]
+        out[:, 4:6] = floats[:, pb : pb + 2]
+        return out
 
-    def _rows_of(self, ids: np.ndarray) -> np.ndarray:
+    def _kind_of_ids(self, ids: np.ndarray) -> np.ndarray:
+        """Robot index (>= 0), ``-2 - puck index``, or -1 (static) for pymunk body ids."""
         keys = self._id_keys
         pos = np.minimum(np.searchsorted(keys, ids), keys.shape[0] - 1)
-        found = keys[pos] == ids
-        return np.where(found, self._id_sort[pos], -1).astype(float)
-
-    def kind_of_rows(self, rows: np.ndarray) -> np.ndarray:
-        """Robot index (>= 0), ``-2 - puck index`` or -1 (static) for native rows (-1 = static)."""
-        rows = rows.astype(np.int64)
-        return np.where(rows >= 0, self._body_kind[np.maximum(rows, 0)], -1)
+        return np.where(keys[pos] == ids, self._kind_sorted[pos], -1)
 
     def set_puck_carried(self, j: int, carried: bool) -> None:
         for shape in self.pucks[j].shapes:

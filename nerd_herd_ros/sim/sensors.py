@@ -25,17 +25,12 @@ from nerd_herd_ros.contract import (
     BEAM_THROAT,
     BUMP_LEFT,
     BUMP_REAR_LEFT,
-    BUMP_REAR_RIGHT,
-    BUMP_RIGHT,
     TIP_LEFT,
     TIP_RIGHT,
 )
 from nerd_herd_ros.sim.body import BodyGeometry, Hardware
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, rotate, to_body_frame
-
-#: Below this many robot-puck pairs, brute force beats a k-d tree query.
-_BRUTE_FORCE_PAIRS = 20000
 
 
 class SensorModel:
@@ -48,6 +43,7 @@ class SensorModel:
         a = cfg.sensors.ir_half_angle
         self.ray_angles = np.array([-a, 0.0, a]) if a > 0 else np.array([0.0])
         self.footprint_dx, self.footprint_r = geom.ir_footprint
+        self._ir_origins = geom.ir_origins
         max_ir = float(hw.ir_range.max()) if hw.ir_range.size else cfg.sensors.ir_range
         self.pair_reach = geom.tip + max_ir + self.footprint_dx + self.footprint_r + 0.05
 
@@ -55,7 +51,7 @@ class SensorModel:
     def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator) -> np.ndarray:
         n = poses.shape[0]
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        ob = self.geom.ir_origins  # (2, 2) body frame
+        ob = self._ir_origins  # (2, 2) body frame
         ox = poses[:, 0, None] + c[:, None] * ob[None, :, 0] - s[:, None] * ob[None, :, 1]  # (n, 2)
         oy = poses[:, 1, None] + s[:, None] * ob[None, :, 0] + c[:, None] * ob[None, :, 1]
         ca, sa = np.cos(self.ray_angles), np.sin(self.ray_angles)
@@ -63,9 +59,11 @@ class SensorModel:
         dy = (s[:, None] * ca + c[:, None] * sa)[:, None, :]
         ox3, oy3 = ox[:, :, None], oy[:, :, None]  # (n, 2, 1)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            tx = np.where(dx > 0, (self.cfg.arena.width - ox3) / dx, np.where(dx < 0, -ox3 / dx, np.inf))
-            ty = np.where(dy > 0, (self.cfg.arena.height - oy3) / dy, np.where(dy < 0, -oy3 / dy, np.inf))
-        dist = np.maximum(np.minimum(tx, ty), 0.0)  # (n, 2, k)
+            ix, iy = 1.0 / dx, 1.0 / dy  # +-inf along an axis the ray does not move on
+            # Exit distance from the walled box [0, W] x [0, H]: the larger slab distance on each axis.
+            tx = np.fmax(-ox3 * ix, (self.cfg.arena.width - ox3) * ix)
+            ty = np.fmax(-oy3 * iy, (self.cfg.arena.height - oy3) * iy)
+        dist = np.maximum(np.fmin(tx, ty), 0.0)  # (n, 2, k)
         if self.obstacles.shape[0]:
             o = np.stack([np.broadcast_to(ox3, dist.shape), np.broadcast_to(oy3, dist.shape)], axis=-1).reshape(-1, 2)
             d = np.stack([np.broadcast_to(dx, dist.shape), np.broadcast_to(dy, dist.shape)], axis=-1).reshape(-1, 2)
@@ -76,16 +74,18 @@ class SensorModel:
                 cx = poses[dst, 0] + self.footprint_dx * c[dst]
                 cy = poses[dst, 1] + self.footprint_dx * s[dst]
                 # Rays of robot src (2 sensors x k rays) against the footprint circle of robot dst.
+                dxs, dys = dx[src], dy[src]
                 ocx = cx[:, None, None] - ox3[src]
                 ocy = cy[:, None, None] - oy3[src]
-                t_ca = ocx * dx[src] + ocy * dy[src]
+                t_ca = ocx * dxs + ocy * dys
                 d2 = ocx * ocx + ocy * ocy - t_ca * t_ca
                 r2 = self.footprint_r ** 2
                 half = np.sqrt(np.maximum(r2 - d2, 0.0))
                 hit = np.where((d2 <= r2) & (t_ca + half >= 0.0), np.maximum(t_ca - half, 0.0), np.inf)
-                best = np.full(dist.shape, np.inf)
-                np.minimum.at(best, src, hit)
-                dist = np.minimum(dist, best)
+                # src is sorted: reduce each robot's run of pairs to its nearest hit per ray.
+                starts = np.flatnonzero(np.concatenate([[True], src[1:] != src[:-1]]))
+                rows = src[starts]
+                dist[rows] = np.minimum(dist[rows], np.minimum.reduceat(hit, starts, axis=0))
         ranges = dist.min(axis=2)
         sc = self.cfg.sensors
         if sc.ir_noise > 0:
@@ -95,11 +95,18 @@ class SensorModel:
         return np.where(ranges <= self.hw.ir_range, ranges, np.inf)
 
     def _robot_pairs(self, poses: np.ndarray, tree: cKDTree | None) -> tuple[np.ndarray, np.ndarray]:
-        """Ordered pairs (src, dst) of distinct robots closer than the IR reach."""
+        """Ordered pairs (src, dst) of distinct robots closer than the IR reach, sorted by src."""
         if tree is None:
-            tree = cKDTree(poses[:, :2])
+            x, y = poses[:, 0], poses[:, 1]
+            d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+            close = d2 <= self.pair_reach**2
+            np.fill_diagonal(close, False)
+            return np.nonzero(close)
         pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
-        return np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        order = np.argsort(src, kind="stable")
+        return src[order], dst[order]
 
     # -- break-beams ----------------------------------------------------------------------------------
     def beams(self, poses: np.ndarray, puck_xy: np.ndarray, loose: np.ndarray, carried_by: np.ndarray,
@@ -111,40 +118,45 @@ class SensorModel:
         carrier = carried_by[carried_by >= 0]
         beams[carrier, BEAM_THROAT] = True
         beams[carrier, BEAM_JAW] = False
-        if puck_tree is None or n == 0:
+        if n == 0 or puck_xy.shape[0] == 0:
             return beams, in_throat
         g = self.geom
         c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         mid = (g.front + g.tip) / 2.0
-        fork_center = poses[:, :2] + mid * np.column_stack([c, s])
         reach = g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius
-        if n * puck_xy.shape[0] <= _BRUTE_FORCE_PAIRS:
-            d2 = ((fork_center[:, None, :] - puck_xy[None, :, :]) ** 2).sum(axis=2)
-            robot, puck = np.nonzero(d2 <= reach * reach)
+        if puck_tree is None:
+            fx = poses[:, 0] + mid * c
+            fy = poses[:, 1] + mid * s
+            d2 = (fx[:, None] - puck_xy[None, :, 0]) ** 2 + (fy[:, None] - puck_xy[None, :, 1]) ** 2
+            robot, puck = np.nonzero((d2 <= reach * reach) & loose[None, :])
         else:
+            fork_center = poses[:, :2] + mid * np.column_stack([c, s])
             lists = puck_tree.query_ball_point(fork_center, reach)
             lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
             if lengths.sum() == 0:
                 return beams, in_throat
             robot = np.repeat(np.arange(n), lengths)
             puck = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
+            ok = loose[puck]
+            robot, puck = robot[ok], puck[ok]
         if robot.shape[0] == 0:
             return beams, in_throat
-        ok = loose[puck]
-        robot, puck = robot[ok], puck[ok]
-        local = to_body_frame(puck_xy[puck], poses[robot])
+        dxp = puck_xy[puck, 0] - poses[robot, 0]
+        dyp = puck_xy[puck, 1] - poses[robot, 1]
+        lx = c[robot] * dxp + s[robot] * dyp
+        ly = -s[robot] * dxp + c[robot] * dyp
         r = g.puck_radius
-        between = np.abs(local[:, 1]) < g.fork_gap / 2.0 + 0.5 * r
-        jaw = between & (np.abs(local[:, 0] - g.jaw_x) < r)
-        throat = between & (local[:, 0] < g.throat_x + r) & (local[:, 0] > g.front - r)
-        np.logical_or.at(beams[:, BEAM_JAW], robot[jaw], True)
-        np.logical_or.at(beams[:, BEAM_THROAT], robot[throat], True)
+        between = np.abs(ly) < g.fork_gap / 2.0 + 0.5 * r
+        jaw = between & (np.abs(lx - g.jaw_x) < r)
+        throat = between & (lx < g.throat_x + r) & (lx > g.front - r)
+        beams[robot[jaw], BEAM_JAW] = True
+        beams[robot[throat], BEAM_THROAT] = True
         # The puck deepest in the throat is the one a grasp takes.
         if throat.any():
-            tr, tp, tx = robot[throat], puck[throat], local[throat, 0]
+            tr, tp, tx = robot[throat], puck[throat], lx[throat]
             order = np.lexsort((tx, tr))
             tr, tp = tr[order], tp[order]
-            first = np.r_[True, tr[1:] != tr[:-1]]
+            first = np.concatenate([[True], tr[1:] != tr[:-1]])
             in_throat[tr[first]] = tp[first]
         return beams, in_throat
 
@@ -170,11 +182,11 @@ class SensorModel:
         x, y = local[:, 0], local[:, 1]
         tip = x > g.front + 0.6 * g.fork_length
         rear = x < -g.chassis_length / 4.0
-        left = y >= 0.0
-        front_side = ~tip & ~rear
-        np.logical_or.at(bump[:, BUMP_LEFT], robot_idx[front_side & left], True)
-        np.logical_or.at(bump[:, BUMP_RIGHT], robot_idx[front_side & ~left], True)
-        np.logical_or.at(bump[:, BUMP_REAR_LEFT], robot_idx[rear & left], True)
-        np.logical_or.at(bump[:, BUMP_REAR_RIGHT], robot_idx[rear & ~left], True)
-        np.logical_or.at(tips[:, TIP_LEFT], robot_idx[tip & left], True)
-        np.logical_or.at(tips[:, TIP_RIGHT], robot_idx[tip & ~left], True)
+        right = (y < 0.0).astype(np.int64)
+        # Column of the switch each contact presses: bumps 0-3 as BUMP_*, then fork tips 4-5.
+        col = np.where(tip, 4 + right, np.where(rear, BUMP_REAR_LEFT + right, BUMP_LEFT + right))
+        pressed = np.zeros((bump.shape[0], 6), dtype=bool)
+        pressed[robot_idx, col] = True
+        bump |= pressed[:, :4]
+        tips[:, TIP_LEFT] |= pressed[:, 4]
+        tips[:, TIP_RIGHT] |= pressed[:, 5]

@@ -29,6 +29,10 @@ from nerd_herd_ros.sim.physics import Physics
 from nerd_herd_ros.sim.placement import place
 from nerd_herd_ros.sim.sensors import SensorModel
 
+#: Above these sizes neighbour searches use k-d trees; below, all-pairs distances are cheaper.
+_TREE_ROBOTS = 64
+_TREE_PAIRS = 20000
+
 
 def agent_name(i: int) -> str:
     """The agent / namespace name of robot ``i`` (``robot_<i>``)."""
@@ -97,8 +101,8 @@ class Simulator:
         self.fallen = np.zeros(self.n, dtype=bool)
         self.command_stats = CommandStats(per_robot_non_finite=np.zeros(self.n, dtype=np.int64))
         self._in_throat = np.full(self.n, -1, dtype=np.int64)
-        self._touching_pairs = self._touching_walls = np.empty(0, dtype=np.int64)
-        return self._observe(np.empty((0, 7)))
+        self._touching_pairs, self._touching_walls = set(), set()
+        return self._observe(np.empty((0, 6)))
 
     def step(self, cmd: Command) -> Observation:
         if self.physics is None:
@@ -140,7 +144,8 @@ class Simulator:
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
         """Move robot ``i`` to a pose (scenario set-up: experiments with given initial conditions, tests)."""
         self.physics.place_robot(i, np.array([x, y, theta]))  # type: ignore[union-attr]
-        self._tree = cKDTree(self.physics.robot_poses()[:, :2])  # type: ignore[union-attr]
+        if self.n > _TREE_ROBOTS:
+            self._tree = cKDTree(self.physics.robot_poses()[:, :2])  # type: ignore[union-attr]
 
     def place_puck(self, j: int, x: float, y: float) -> None:
         """Move loose puck ``j`` to a position (scenario set-up)."""
@@ -150,7 +155,7 @@ class Simulator:
 
     def observe(self) -> Observation:
         """Sense the current state again without stepping (after placing robots or pucks)."""
-        return self._observe(np.empty((0, 7)))
+        return self._observe(np.empty((0, 6)))
 
     # -- command handling ---------------------------------------------------------------------------
     def _validated(self, cmd: Command) -> tuple[np.ndarray, np.ndarray]:
@@ -235,14 +240,14 @@ class Simulator:
         assert ph is not None
         poses = ph.robot_poses()
         n = self.n
-        tree = cKDTree(poses[:, :2]) if n else None
+        tree = cKDTree(poses[:, :2]) if n > _TREE_ROBOTS else None
         self._tree = tree  # poses do not change until the next step: the radio reuses it
         g = self.rngs["sensors"]
         self.fallen |= points_in_boxes(poses[:, :2], self.edges) if self.edges.size else False
         ir = self.sensors.ir(poses, tree, g) if n else np.empty((0, 2))
         puck_xy = ph.puck_positions()
         loose = self.carried_by < 0
-        puck_tree = cKDTree(puck_xy) if self.p else None
+        puck_tree = cKDTree(puck_xy) if self.p and self.p * n > _TREE_PAIRS else None
         beam, self._in_throat = self.sensors.beams(poses, puck_xy, loose, self.carried_by, puck_tree)
         ground = self.sensors.ground(poses)
         bump = np.zeros((n, 4), dtype=bool)
@@ -267,24 +272,22 @@ class Simulator:
 
     def _contacts(self, contacts: np.ndarray, poses: np.ndarray, bump: np.ndarray, tips: np.ndarray) -> None:
         if contacts.shape[0] == 0:
-            self._touching_pairs = self._touching_walls = np.empty(0, dtype=np.int64)
+            self._touching_pairs, self._touching_walls = set(), set()
             return
-        ph = self.physics
-        assert ph is not None
-        ka = ph.kind_of_rows(contacts[:, 0])
-        kb = ph.kind_of_rows(contacts[:, 1])
+        ka = contacts[:, 0].astype(np.int64)
+        kb = contacts[:, 1].astype(np.int64)
         rr = (ka >= 0) & (kb >= 0)
         rw = ((ka >= 0) & (kb == -1)) | ((kb >= 0) & (ka == -1))
         # A collision is a touching pair that was not touching at the end of the previous tick.
-        pairs = np.unique(np.minimum(ka[rr], kb[rr]) * self.n + np.maximum(ka[rr], kb[rr]))
-        walls = np.unique(np.where(ka[rw] >= 0, ka[rw], kb[rw]))
-        self.robot_collisions += int(np.setdiff1d(pairs, self._touching_pairs, assume_unique=True).shape[0])
-        self.wall_contacts += int(np.setdiff1d(walls, self._touching_walls, assume_unique=True).shape[0])
+        pairs = set((np.minimum(ka[rr], kb[rr]) * self.n + np.maximum(ka[rr], kb[rr])).tolist())
+        walls = set(np.where(ka[rw] >= 0, ka[rw], kb[rw]).tolist())
+        self.robot_collisions += len(pairs - self._touching_pairs)
+        self.wall_contacts += len(walls - self._touching_walls)
         self._touching_pairs, self._touching_walls = pairs, walls
         a_side = (ka >= 0) & (kb >= -1)
         b_side = (kb >= 0) & (ka >= -1)
         idx = np.concatenate([ka[a_side], kb[b_side]])
-        pts = np.concatenate([contacts[a_side, 3:5], contacts[b_side, 5:7]])
+        pts = np.concatenate([contacts[a_side, 2:4], contacts[b_side, 4:6]])
         self.sensors.switches_from_contacts(poses, idx, pts, bump, tips)
 
     def ground_truth(self) -> GroundTruth:
