@@ -1,0 +1,145 @@
+"""Behavior outputs and the common converter to (v, w) for a non-holonomic robot.
+
+All basic behaviors are expressed, as in section 4.4, as velocity commands
+``command(v)``: a desired world-frame velocity vector per robot.  Egocentric
+rules ("turn left by u") are written as the vector ``v (cos(θ+u), sin(θ+u))``
+with θ the robot's own heading estimate; the converter subtracts the same θ,
+so they act exactly egocentrically whatever the error of θ.
+
+Two kinds of output cannot be vectors: the timed motor programs of
+Avoid-Everything-Else ("back up and turn", "stop and wait") and of the
+utility behaviors.  They are *direct* (v, w) commands, which override vectors
+wherever they are combined.  A behavior may also state an opinion about the
+gripper and ask to *hold* the selection of a temporal combination until its
+motor program is finished.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from nerd_herd_ros.behaviors.operators import wrap
+from nerd_herd_ros.behaviors.params import MotionParams
+
+#: Gripper opinions.
+GRIP_NONE, GRIP_RELEASE, GRIP_CLOSE = -1, 0, 1
+
+
+@dataclass
+class Motion:
+    """One behavior's output for every robot (one row each).
+
+    Attributes:
+        vec: desired world-frame velocity ``(n, 2)``, m/s.
+        active: ``(n,)`` the behavior has an opinion (its trigger holds).
+        direct: ``(n,)`` a motor program (``v``, ``w``) overrides vectors.
+        v, w: that program's forward speed and turn rate ``(n,)``.
+        grip: ``(n,)`` int8 gripper opinion (:data:`GRIP_NONE`, ``GRIP_RELEASE``, ``GRIP_CLOSE``).
+        hold: ``(n,)`` a motor program is under way; keep this behavior selected.
+        source: ``(n,)`` index of the graph node that produced each row (introspection).
+    """
+
+    vec: np.ndarray
+    active: np.ndarray
+    direct: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    grip: np.ndarray
+    hold: np.ndarray
+    source: np.ndarray
+
+    @classmethod
+    def idle(cls, n: int, source: int = -1) -> Motion:
+        """No opinion for any robot."""
+        return cls(
+            vec=np.zeros((n, 2)),
+            active=np.zeros(n, dtype=bool),
+            direct=np.zeros(n, dtype=bool),
+            v=np.zeros(n),
+            w=np.zeros(n),
+            grip=np.full(n, GRIP_NONE, dtype=np.int8),
+            hold=np.zeros(n, dtype=bool),
+            source=np.full(n, source, dtype=np.int64),
+        )
+
+    @classmethod
+    def vector(cls, vec: np.ndarray, active: np.ndarray, source: int = -1) -> Motion:
+        """A vector output, zero where not active."""
+        m = cls.idle(vec.shape[0], source)
+        m.active = np.asarray(active, dtype=bool).copy()
+        m.vec = np.where(m.active[:, None], np.nan_to_num(vec), 0.0)
+        return m
+
+    @property
+    def n(self) -> int:
+        return int(self.active.shape[0])
+
+    def copy(self) -> Motion:
+        return Motion(**{k: getattr(self, k).copy() for k in self.__dataclass_fields__})
+
+    def set_direct(self, rows: np.ndarray, v: np.ndarray | float, w: np.ndarray | float) -> None:
+        """Make ``rows`` (bool mask) direct (v, w) commands."""
+        self.direct = self.direct | rows
+        self.active = self.active | rows
+        self.v = np.where(rows, v, self.v)
+        self.w = np.where(rows, w, self.w)
+        self.vec = np.where(rows[:, None], 0.0, self.vec)
+
+    def replace(self, rows: np.ndarray, other: Motion, keep_grip: bool = False, keep_hold: bool = False) -> None:
+        """Take ``other``'s rows where ``rows`` (bool mask)."""
+        r1 = rows[:, None]
+        self.vec = np.where(r1, other.vec, self.vec)
+        for name in ("active", "direct", "v", "w", "source"):
+            setattr(self, name, np.where(rows, getattr(other, name), getattr(self, name)))
+        if not keep_grip:
+            self.grip = np.where(rows, other.grip, self.grip).astype(np.int8)
+        if not keep_hold:
+            self.hold = np.where(rows, other.hold, self.hold)
+
+
+def select(outputs: Sequence[Motion], choice: np.ndarray, n: int, source: int = -1) -> Motion:
+    """Row ``i`` of ``outputs[choice[i]]`` (rows with ``choice < 0`` idle)."""
+    out = Motion.idle(n, source)
+    for k, m in enumerate(outputs):
+        rows = choice == k
+        if rows.any():
+            out.replace(rows, m)
+    return out
+
+
+def heading_vector(heading: np.ndarray, speed: np.ndarray | float, turn: np.ndarray | float = 0.0) -> np.ndarray:
+    """``speed (cos(θ+u), sin(θ+u))`` ``(n, 2)``: an egocentric rule as a world vector."""
+    a = heading + turn
+    s = np.asarray(speed, dtype=float)
+    return np.column_stack([s * np.cos(a), s * np.sin(a)]) if s.ndim else s * np.column_stack(
+        [np.cos(a), np.sin(a)])
+
+
+def toward(rel: np.ndarray, speed: float | np.ndarray) -> np.ndarray:
+    """``v_0 / ||rel|| · rel`` ``(n, 2)`` (zero where ``rel`` is zero or not finite)."""
+    norm = np.hypot(rel[:, 0], rel[:, 1])
+    ok = np.isfinite(norm) & (norm > 1e-9)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.where(ok[:, None], rel / norm[:, None], 0.0)
+    return unit * np.asarray(speed, dtype=float).reshape(-1, 1) if np.ndim(speed) else unit * speed
+
+
+def to_command(vec: np.ndarray, heading: np.ndarray, params: MotionParams) -> tuple[np.ndarray, np.ndarray]:
+    """The converter: desired world-frame velocities ``(n, 2)`` -> forward speed and turn rate ``(n,)``.
+
+    The robot turns toward the vector's direction at ``turn_gain`` times the
+    heading error (clipped to ``max_turn_rate``) and moves forward at the
+    vector's length scaled by ``cos(error)``; errors beyond ``reverse_angle``
+    are turned in place.  Vectors shorter than ``min_speed`` stop the robot.
+    """
+    vec = np.nan_to_num(np.asarray(vec, dtype=float))
+    speed = np.hypot(vec[:, 0], vec[:, 1])
+    err = wrap(np.arctan2(vec[:, 1], vec[:, 0]) - heading)
+    moving = speed >= params.min_speed
+    w = np.clip(params.turn_gain * err, -params.max_turn_rate, params.max_turn_rate)
+    v = np.where(np.abs(err) < params.reverse_angle, np.minimum(speed, params.max_speed) * np.cos(err), 0.0)
+    v = np.maximum(v, 0.0)
+    return np.where(moving, v, 0.0), np.where(moving, w, 0.0)

@@ -1,0 +1,223 @@
+"""Safe-wandering (section 4.4.1): Algorithms 4.1, 4.2 and 4.3.
+
+* :class:`AvoidOtherAgents` (Alg 4.1) uses the radio: if a robot is within
+  δ_avoid, turn away from the nearest one by the incremental angle u
+  (``command(v (cos(θ+u), sin(θ+u)))``).  It is a vector behavior.
+* :class:`AvoidEverythingElse` (Alg 4.2) uses the forward IRs, bumpers and
+  fork-tip switches, which cannot tell robots from walls: an obstacle on one
+  side only turns the robot away; after ``streak`` consecutive identical
+  turns it backs up and turns; an obstacle on both sides stops it to wait,
+  and if the obstacle persists for ``wait_time`` it backs up turning
+  randomly.  These are timed motor programs (direct commands).
+* :class:`Wander` is Alg 4.3's default: move forward, changing heading by a
+  random angle every ``d_forward`` metres.
+* :class:`SafeWandering` (Alg 4.3) puts them in order of precedence:
+  IR/contact avoidance (the imminent obstacle), then agent avoidance, then
+  wandering.  The thesis lists the agent rule first; we let the IR rule win
+  because radio positions are up to a few seconds old while an IR reading is
+  current.
+* :class:`Avoidance` is the avoidance part alone (Alg 4.1 + 4.2), the
+  override of every temporal combination ("whenever one is sensed, the agent
+  executes the avoidance rules of safe-wandering", Table 5.1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nerd_herd_ros.behaviors.base import Behavior, Context
+from nerd_herd_ros.behaviors.motion import Motion, heading_vector
+from nerd_herd_ros.behaviors.operators import nearest, wrap
+from nerd_herd_ros.behaviors.params import BehaviorParams
+from nerd_herd_ros.behaviors.state import SensorView
+from nerd_herd_ros.contract import BUMP_LEFT, BUMP_REAR_LEFT, BUMP_REAR_RIGHT, BUMP_RIGHT, TIP_LEFT, TIP_RIGHT
+
+FREE, TURN, BACKUP, WAIT, RANDOM = 0, 1, 2, 3, 4
+MODE_NAMES = ("free", "turn", "backup", "wait", "random")
+
+
+def obstacle_sides(s: SensorView, ir_threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Obstacle on the left, on the right, and behind ``(n,)`` from IRs, bumpers and fork tips."""
+    left = (s.ir[:, 0] < ir_threshold) | s.bump[:, BUMP_LEFT] | s.fork_tip[:, TIP_LEFT]
+    right = (s.ir[:, 1] < ir_threshold) | s.bump[:, BUMP_RIGHT] | s.fork_tip[:, TIP_RIGHT]
+    rear = s.bump[:, BUMP_REAR_LEFT] | s.bump[:, BUMP_REAR_RIGHT]
+    return left, right, rear
+
+
+class AvoidOtherAgents(Behavior):
+    """Algorithm 4.1: turn away from the nearest robot within δ_avoid (kin recognised by radio)."""
+
+    name = "avoid_other_agents"
+    sections = ("avoid",)
+    description = "Algorithm 4.1: if an agent is within δ_avoid, turn away from the nearest one."
+
+    def step(self, ctx: Context, rows: np.ndarray) -> Motion:
+        a = self.params.avoid
+        nb = ctx.nb
+        among = nb.known & (np.abs(nb.bearing(ctx.heading)) <= a.field_of_view)
+        if a.agents == "non_kin":
+            among &= ~nb.kin(ctx.state.holding)
+        idx, dist = nearest(nb, 1, a.delta_avoid, among)
+        active = idx[:, 0] >= 0
+        if not active.any():
+            return Motion.idle(ctx.n, self.source)
+        bearing = np.take_along_axis(np.nan_to_num(nb.bearing(ctx.heading)), np.maximum(idx, 0), axis=1)[:, 0]
+        turn = np.where(bearing > 0, -a.agent_turn, a.agent_turn)  # agent on the left: turn right
+        return Motion.vector(heading_vector(ctx.heading, a.agent_speed, turn), active, self.source)
+
+
+class AvoidEverythingElse(Behavior):
+    """Algorithm 4.2 on IRs and contact switches, with per-robot motor-program memory."""
+
+    name = "avoid_everything_else"
+    sections = ("avoid",)
+    description = ("Algorithm 4.2: turn away from a one-sided obstacle; after 3 identical turns back up and turn; "
+                   "both sides: stop and wait, then turn randomly and back up.")
+
+    def __init__(self, n: int, params: BehaviorParams, source: int = -1) -> None:
+        super().__init__(n, params, source)
+        self.mode = np.zeros(n, dtype=np.int64)
+        self.timer = np.zeros(n)
+        self.sign = np.zeros(n)
+        self.streak_sign = np.zeros(n)
+        self.streak_count = np.zeros(n, dtype=np.int64)
+        self.clear_time = np.zeros(n)
+        self.waited = np.zeros(n)
+        self.random_w = np.zeros(n)
+
+    def step(self, ctx: Context, rows: np.ndarray) -> Motion:
+        a = self.params.avoid
+        dt = ctx.dt
+        left, right, rear = obstacle_sides(ctx.sensors, a.ir_threshold)
+        mode, timer, sign = self.mode.copy(), self.timer.copy(), self.sign.copy()
+        streak_sign, streak_count = self.streak_sign.copy(), self.streak_count.copy()
+        clear_time, waited, random_w = self.clear_time.copy(), self.waited.copy(), self.random_w.copy()
+
+        # 1. Motor programs under way count down; a rear contact ends backing up.
+        program = (mode == TURN) | (mode == BACKUP) | (mode == RANDOM)
+        timer = np.where(program, timer - dt, timer)
+        backing = (mode == BACKUP) | (mode == RANDOM)
+        abort = backing & rear
+        mode = np.where(abort, FREE, mode)
+        timer = np.where(abort, 0.0, timer)
+        backed = (mode == BACKUP) & (timer <= 0)
+        mode = np.where(backed, TURN, mode)
+        timer = np.where(backed, a.backup_turn_angle / a.turn_rate, timer)
+        finished = ((mode == TURN) | (mode == RANDOM)) & (timer <= 0)
+        mode = np.where(finished, FREE, mode)
+
+        # 2. Robots not in a program react to what they sense now.
+        deciding = (mode == FREE) | (mode == WAIT)
+        both = deciding & left & right
+        was_waiting = mode == WAIT
+        waited = np.where(both, np.where(was_waiting, waited + dt, 0.0), 0.0)
+        mode = np.where(both, WAIT, mode)
+        give_up = both & (waited >= a.wait_time)
+        if give_up.any():
+            draw = ctx.rng.uniform(-a.random_turn_rate, a.random_turn_rate, size=ctx.n)
+            random_w = np.where(give_up, draw, random_w)
+        mode = np.where(give_up, RANDOM, mode)
+        timer = np.where(give_up, a.backup_time, timer)
+        waited = np.where(give_up, 0.0, waited)
+
+        one = deciding & (left ^ right)
+        turn_sign = np.where(right, 1.0, -1.0)  # obstacle on the right only: turn left (+)
+        streak_count = np.where(one, np.where(streak_sign == turn_sign, streak_count + 1, 1), streak_count)
+        streak_sign = np.where(one, turn_sign, streak_sign)
+        big = one & (streak_count >= a.streak)
+        mode = np.where(big, BACKUP, np.where(one, TURN, mode))
+        timer = np.where(big, a.backup_time, np.where(one, a.turn_angle / a.turn_rate, timer))
+        sign = np.where(one, turn_sign, sign)
+        streak_count = np.where(big, 0, streak_count)
+
+        clear = deciding & ~left & ~right
+        mode = np.where(clear, FREE, mode)
+        clear_time = np.where(left | right, 0.0, clear_time + dt)
+        streak_count = np.where(clear_time > a.streak_reset, 0, streak_count)
+
+        # 3. Output.
+        v = np.select(
+            [mode == TURN, mode == BACKUP, mode == RANDOM], [a.turn_speed, -a.backup_speed, -a.backup_speed], 0.0
+        )
+        w = np.select([mode == TURN, mode == RANDOM], [sign * a.turn_rate, random_w], 0.0)
+        out = Motion.idle(ctx.n, self.source)
+        out.set_direct(mode != FREE, v, w)
+
+        c = self.commit
+        self.mode, self.timer = c(rows, mode, self.mode), c(rows, timer, self.timer)
+        self.sign = c(rows, sign, self.sign)
+        self.streak_sign = c(rows, streak_sign, self.streak_sign)
+        self.streak_count = c(rows, streak_count, self.streak_count)
+        self.clear_time, self.waited = c(rows, clear_time, self.clear_time), c(rows, waited, self.waited)
+        self.random_w = c(rows, random_w, self.random_w)
+        return out
+
+
+class Wander(Behavior):
+    """Algorithm 4.3's default rule: forward along a heading that changes randomly every d_forward metres."""
+
+    name = "wander"
+    sections = ("wander",)
+    description = "Move forward by d_forward, turn randomly (the default rule of Algorithm 4.3)."
+
+    def __init__(self, n: int, params: BehaviorParams, source: int = -1) -> None:
+        super().__init__(n, params, source)
+        self.goal = np.full(n, np.nan)
+        self.left = np.full(n, params.wander.d_forward)
+
+    def reanchor(self, rows: np.ndarray, heading: np.ndarray) -> None:
+        """Forget the wandering heading of ``rows`` (after avoiding): carry on from the current heading."""
+        self.goal = np.where(rows, heading, self.goal)
+
+    def step(self, ctx: Context, rows: np.ndarray) -> Motion:
+        p = self.params.wander
+        goal = np.where(np.isnan(self.goal), ctx.heading, self.goal)
+        left = self.left - np.abs(ctx.v_last) * ctx.dt
+        change = left <= 0
+        if change.any():
+            goal = np.where(change, goal + ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n), goal)
+            left = np.where(change, p.d_forward, left)
+        goal = wrap(goal)
+        vec = np.column_stack([p.speed * np.cos(goal), p.speed * np.sin(goal)])
+        self.goal = self.commit(rows, goal, self.goal)
+        self.left = self.commit(rows, left, self.left)
+        return Motion.vector(vec, np.ones(ctx.n, dtype=bool), self.source)
+
+
+class Avoidance(Behavior):
+    """Avoid-Everything-Else, then Avoid-Other-Agents; no opinion when nothing is to be avoided."""
+
+    name = "avoidance"
+    sections = ("avoid",)
+    description = "The avoidance rules of safe-wandering (Algorithms 4.1 and 4.2), the override of ⊗."
+
+    def __init__(self, n: int, params: BehaviorParams, source: int = -1) -> None:
+        super().__init__(n, params, source)
+        self.obstacles = AvoidEverythingElse(n, params, source)
+        self.agents = AvoidOtherAgents(n, params, source)
+
+    def step(self, ctx: Context, rows: np.ndarray) -> Motion:
+        out = self.obstacles.step(ctx, rows)
+        agents = self.agents.step(ctx, rows)
+        out.replace(agents.active & ~out.active, agents)
+        return out
+
+
+class SafeWandering(Behavior):
+    """Algorithm 4.3: avoidance (IR/contact first, then agents), otherwise wander."""
+
+    name = "safe_wandering"
+    sections = ("avoid", "wander")
+    description = "Algorithm 4.3: Avoid-Other-Agents + Avoid-Everything-Else, otherwise move forward, turn randomly."
+
+    def __init__(self, n: int, params: BehaviorParams, source: int = -1) -> None:
+        super().__init__(n, params, source)
+        self.avoid = Avoidance(n, params, source)
+        self.wander = Wander(n, params, source)
+
+    def step(self, ctx: Context, rows: np.ndarray) -> Motion:
+        out = self.avoid.step(ctx, rows)
+        self.wander.reanchor(rows & out.active, ctx.heading)
+        wander = self.wander.step(ctx, rows & ~out.active)
+        out.replace(~out.active, wander)
+        return out

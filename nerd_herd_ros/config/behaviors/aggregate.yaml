@@ -1,0 +1,15 @@
+# Aggregation, thesis section 4.4.4 (Algorithm 4.7; two-nearest and potential-field variants).
+name: aggregate
+description: >
+  If the nearest robot is farther than δ_aggregate, go toward the centroid of
+  the robots sensed by radio; otherwise stop.  Variant and hierarchical version
+  from aggregate.variant and aggregate.hierarchical.  IR and contact avoidance
+  overrides.
+root: aggregate
+nodes:
+  aggregate:
+    switch:
+      conditions: []
+      override: [avoid_everything_else]
+      table:
+        - [aggregation]
