@@ -118,6 +118,7 @@ class SimNode(Node):
         self.sub_tx = [self.create_subscription(UInt8MultiArray, rt(i, topics.RADIO_TX), partial(self._on_tx, i),
                                                 COMMAND_QOS) for i in range(n)]
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
+        self._frames = [topics.robot_topic(i, "base_link") for i in range(n)]
         self.pub_gt_poses = self.create_publisher(PoseArray, topics.GT_POSES, 10)
         self.pub_gt_pucks = self.create_publisher(PoseArray, topics.GT_PUCKS, 10)
         self.pub_status = self.create_publisher(DiagnosticArray, topics.GT_STATUS, 10)
@@ -235,17 +236,16 @@ class SimNode(Node):
         rx_robot, rx_packets = obs.rx_robot[rx_order], obs.rx_packets[rx_order]
         bounds = np.searchsorted(rx_robot, np.arange(self.n + 1))
         for i in robots:
-            self.pub_ir[i].publish(convert.ir_scan(stamp, topics.robot_topic(i, "base_link"), obs.ir[i], half, rmax[i]))
-            msg = convert.switches_msg(sw[i])
-            self.pub_sw[i].publish(msg)
-            if not radio:
-                continue
-            if obs.pose_new[i]:
-                self.pub_pose[i].publish(convert.pose_msg(to_time(obs.pose_t[i]), FRAME, obs.pose[i],
-                                                          rcfg.position_noise, rcfg.heading_noise))
-            lo, hi = bounds[i], bounds[i + 1]
-            if hi > lo:
-                self.pub_rx[i].publish(convert.bytes_msg(rx_packets[lo:hi].tobytes()))
+            # Position and radio first, ir and switches last: a controller ticks on ir + switches.
+            if radio:
+                if obs.pose_new[i]:
+                    self.pub_pose[i].publish(convert.pose_msg(to_time(obs.pose_t[i]), FRAME, obs.pose[i],
+                                                              rcfg.position_noise, rcfg.heading_noise))
+                lo, hi = bounds[i], bounds[i + 1]
+                if hi > lo:
+                    self.pub_rx[i].publish(convert.bytes_msg(rx_packets[lo:hi].tobytes()))
+            self.pub_ir[i].publish(convert.ir_scan(stamp, self._frames[i], obs.ir[i], half, rmax[i]))
+            self.pub_sw[i].publish(convert.switches_msg(sw[i]))
 
     def _publish_ground_truth(self, stamp: object) -> None:
         gt = self.sim.ground_truth()

@@ -1,0 +1,281 @@
+"""behavior_node: one robot's controller (thesis chapters 4-5) as a ROS 2 node.
+
+Runs in the robot's namespace (``robot_<i>``).  It subscribes only what a real
+robot has -- its own sensor topics (``ir``, ``switches``, ``position``) and the
+radio packets it receives (``radio/rx``) -- and publishes the velocity and
+gripper commands and its radio transmissions.  For the learner it publishes
+the condition vector, the reinforcement events and what the progress
+estimators need; in the ``learned`` task it executes the behavior its
+learner selects (``selected_behavior``).
+
+All behavior logic is :class:`nerd_herd_ros.behaviors.controller.Controller`
+with one row (this robot); this file only converts messages.
+
+A control tick runs when both ``ir`` and ``switches`` have arrived since the
+previous tick (the simulator publishes them once per tick; a driver may publish
+them at its own rate); the command carries the newest sensor stamp, which is
+what the simulator's lockstep mode waits for.  Sensor data older than
+``sensor_timeout`` stops the robot until data returns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Bool, Float32MultiArray, String, UInt8MultiArray
+
+from nerd_herd_ros import rng as rngmod
+from nerd_herd_ros import topics
+from nerd_herd_ros.behaviors.controller import TASKS, make_controller
+from nerd_herd_ros.behaviors.params import BehaviorParams
+from nerd_herd_ros.contract import Observation
+from nerd_herd_ros.params import ConfigError, leaf_specs
+from nerd_herd_ros.radio import PACKET_LEN, split_payload
+from nerd_herd_ros.ros import convert
+from nerd_herd_ros.ros import learning_convert as lc
+from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.stamps import to_seconds, to_time
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                         durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+_NS_ID = re.compile(r"robot_(\d+)$")
+
+#: The learner's predicates, from the controller's condition names.
+_LEARNING_PREDICATES = ("near-intruder?", "have-puck?", "at-home?", "night-time?")
+
+
+def robot_id_from_namespace(namespace: str) -> int | None:
+    """``/robot_7`` -> 7; ``None`` if the namespace is not a robot's."""
+    m = _NS_ID.search(namespace.rstrip("/"))
+    return int(m.group(1)) if m else None
+
+
+class BehaviorNode(Node):
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("behavior_node", **kwargs)  # type: ignore[arg-type]
+        declare(self, BehaviorParams)
+        self.task = declare_value(self, "task", "safe_wander", f"The compound behavior to run: {', '.join(TASKS)}.")
+        if self.task not in TASKS:
+            raise ConfigError(f"task: {self.task!r} is not one of {', '.join(TASKS)}")
+        rid = int(declare_value(self, "robot_id", -1, "Radio id of this robot; -1: from the namespace robot_<i>.",
+                                low=-1, high=65535))
+        if rid < 0:
+            found = robot_id_from_namespace(self.get_namespace())
+            if found is None:
+                raise ConfigError(f"robot_id: not set and namespace {self.get_namespace()!r} is not robot_<i>")
+            rid = found
+        self.robot_id = rid
+        seed = int(declare_value(self, "seed", 0, "Seed of the run (this robot's streams derive from it).",
+                                 low=0, high=2**62))
+        self.sensor_timeout = float(declare_value(
+            self, "sensor_timeout", 0.5, "Stop the robot when ir/switches are older than this, sim seconds.",
+            low=0.01, high=60.0))
+        self.progress_period = float(declare_value(
+            self, "progress_period", 0.5, "Period of the progress message for the learner, sim seconds.",
+            low=0.05, high=60.0))
+        self.params = read(self, BehaviorParams)
+        try:
+            self.ctrl = make_controller(self.task, 1, [rid], self.params, rngmod.robot_stream(seed, "controllers", rid))
+        except ValueError as exc:
+            raise ConfigError(f"robot_id: {exc}") from exc
+
+        self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
+        self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
+        self.pub_tx = self.create_publisher(UInt8MultiArray, topics.RADIO_TX, COMMAND_QOS)
+        self.pub_behavior = self.create_publisher(String, topics.BEHAVIOR, LATCHED_QOS)
+        self.pub_conditions = self.create_publisher(UInt8MultiArray, topics.CONDITIONS, COMMAND_QOS)
+        self.pub_events = self.create_publisher(String, topics.EVENTS, COMMAND_QOS)
+        self.pub_progress = self.create_publisher(Float32MultiArray, topics.PROGRESS, COMMAND_QOS)
+        sensor = qos_profile_sensor_data
+        self.sub_ir = self.create_subscription(LaserScan, topics.IR, self._on_ir, sensor)
+        self.sub_sw = self.create_subscription(UInt8MultiArray, topics.SWITCHES, self._on_switches, sensor)
+        self.sub_pose = self.create_subscription(PoseWithCovarianceStamped, topics.POSITION, self._on_pose, sensor)
+        self.sub_rx = self.create_subscription(UInt8MultiArray, topics.RADIO_RX, self._on_rx, sensor)
+        self.sub_sel = self.create_subscription(String, topics.SELECTED_BEHAVIOR, self._on_selected, LATCHED_QOS) \
+            if self.task == "learned" else None
+
+        self.ir: np.ndarray | None = None
+        self.switches: np.ndarray | None = None
+        self.ir_stamp = -math.inf
+        self.pose = np.full((1, 3), np.nan)
+        self.pose_t = np.full(1, np.nan)
+        self.pose_new = False
+        self.rx: list[np.ndarray] = []
+        self.fresh_ir = self.fresh_sw = False
+        self.last_tick = -math.inf
+        self.last_sensor_time = -math.inf
+        self.stopped_stale = False
+        self.rejected = {"ir": 0, "switches": 0, "position": 0, "radio": 0, "selected": 0}
+        self.ticks = 0
+        self._behavior = ""
+        self._conditions: int | None = None
+        self._grip_sent: bool | None = None
+        self._last_progress = -math.inf
+        self.watch = self.create_timer(0.1, self._check_stale)
+        self.get_logger().info(f"robot {rid}: task {self.task}")
+
+    # -- inputs ---------------------------------------------------------------------------------------
+    def _reject(self, what: str, exc: Exception) -> None:
+        self.rejected[what] += 1
+        self.get_logger().warning(f"{what}: message dropped ({exc}); {self.rejected[what]} dropped so far",
+                                  throttle_duration_sec=5.0)
+
+    def _on_ir(self, msg: LaserScan) -> None:
+        try:
+            self.ir = convert.ir_from_scan(msg)[None, :]
+        except ValueError as exc:
+            self._reject("ir", exc)
+            return
+        self.ir_stamp = to_seconds(msg.header.stamp)
+        self.fresh_ir = True
+        self._maybe_tick()
+
+    def _on_switches(self, msg: UInt8MultiArray) -> None:
+        try:
+            self.switches = convert.switches_from_msg(msg)[None, :]
+        except ValueError as exc:
+            self._reject("switches", exc)
+            return
+        self.fresh_sw = True
+        self._maybe_tick()
+
+    def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        pose = convert.pose_from_msg(msg)
+        if not np.all(np.isfinite(pose)):
+            self._reject("position", ValueError(f"non-finite pose {pose.tolist()}"))
+            return
+        self.pose[0] = pose
+        self.pose_t[0] = to_seconds(msg.header.stamp)
+        self.pose_new = True
+
+    def _on_rx(self, msg: UInt8MultiArray) -> None:
+        packets, extra = split_payload(bytes(msg.data))
+        if extra:
+            self._reject("radio", ValueError(f"{extra} trailing bytes (packets are {PACKET_LEN} bytes)"))
+        if packets.shape[0]:
+            self.rx.append(packets)
+
+    def _on_selected(self, msg: String) -> None:
+        try:
+            self.ctrl.select(np.array([lc.behavior_from_msg(msg)]))
+        except ValueError as exc:
+            self._reject("selected", exc)
+
+    # -- the control tick -----------------------------------------------------------------------------
+    def _maybe_tick(self) -> None:
+        if not (self.fresh_ir and self.fresh_sw) or self.ir is None or self.switches is None:
+            return
+        self.fresh_ir = self.fresh_sw = False
+        stamp = self.ir_stamp
+        if stamp <= self.last_tick:
+            return  # the simulator re-sent a tick we answered already
+        self.last_tick = stamp
+        self.last_sensor_time = self.get_clock().now().nanoseconds * 1e-9
+        if self.stopped_stale:
+            self.get_logger().info("sensor data is back: resuming")
+            self.stopped_stale = False
+        sw = self.switches[0]
+        packets = np.concatenate(self.rx) if self.rx else np.empty((0, PACKET_LEN), dtype=np.uint8)
+        self.rx = []
+        obs = Observation(
+            t=stamp, ir=self.ir, bump=sw[None, 0:4], fork_tip=sw[None, 4:6], beam=sw[None, 6:8],
+            ground=sw[None, 8:10], holding=sw[None, 10], pose=self.pose.copy(), pose_t=self.pose_t.copy(),
+            pose_new=np.array([self.pose_new]), rx_robot=np.zeros(packets.shape[0], dtype=np.int64),
+            rx_packets=packets)
+        self.pose_new = False
+        cmd = self.ctrl.step(obs)
+        self.ticks += 1
+        header_stamp = to_time(stamp)
+        self.pub_cmd.publish(convert.twist_stamped(header_stamp, "base_link", float(cmd.v[0]), float(cmd.w[0])))
+        grip = bool(cmd.grip[0])
+        if grip != self._grip_sent or self.ticks % 10 == 0:
+            self.pub_grip.publish(Bool(data=grip))
+            self._grip_sent = grip
+        if cmd.tx[0]:
+            self.pub_tx.publish(convert.bytes_msg(cmd.tx_packets[0].tobytes()))
+        self._publish_introspection(stamp)
+
+    def _publish_introspection(self, t: float) -> None:
+        name = self.ctrl.active_behavior[0]
+        if name != self._behavior:
+            self.pub_behavior.publish(String(data=name))
+            self._behavior = name
+        values = self.ctrl.condition_values
+        flags = [bool(values[p][0]) for p in _LEARNING_PREDICATES]
+        index = int(sum(int(f) << (3 - k) for k, f in enumerate(flags)))
+        if index != self._conditions:
+            self.pub_conditions.publish(lc.conditions_msg(*flags))
+            self._conditions = index
+        for col in np.flatnonzero(self.ctrl.events[0]):
+            self.pub_events.publish(lc.event_msg(int(col)))
+        if t - self._last_progress >= self.progress_period - 1e-9:
+            home = float(self.ctrl.home_distance[0])
+            intruder = float(self.ctrl.intruder_distance[0])
+            self.pub_progress.publish(lc.progress_msg(home if math.isfinite(home) else math.inf,
+                                                      intruder if math.isfinite(intruder) else math.inf))
+            self._last_progress = t
+
+    def _check_stale(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        if self.last_tick == -math.inf or self.stopped_stale:
+            return
+        if now - self.last_sensor_time > self.sensor_timeout:
+            self.stopped_stale = True
+            self.get_logger().warning(f"no sensor data for {self.sensor_timeout} s: stopping")
+            self.pub_cmd.publish(convert.twist_stamped(to_time(now), "base_link", 0.0, 0.0))
+
+    def summary(self) -> str:
+        st = self.ctrl.state
+        return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
+                f"{st.accepted_packets} rejected {st.rejected_packets}, dropped messages {self.rejected}")
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    lines = [f"  {s.name} (default {s.default!r})" for s in leaf_specs(BehaviorParams)]
+    parser = argparse.ArgumentParser(
+        prog="behavior_node",
+        description="One robot's controller: sensors and radio in, velocity/gripper/radio commands out. "
+        "Run it in the robot's namespace: --ros-args -r __ns:=/robot_0",
+        epilog="ROS parameters: task, robot_id, seed, sensor_timeout, progress_period and the behavior "
+        "parameters:\n" + "\n".join(lines),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return parser.parse_args(argv)
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = sys.argv if args is None else args
+    parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node: BehaviorNode | None = None
+    code = 0
+    try:
+        node = BehaviorNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"behavior_node: invalid configuration: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            print(node.summary())
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
