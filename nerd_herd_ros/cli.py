@@ -16,8 +16,10 @@ from nerd_herd_ros.params import ConfigError
 
 #: Subcommand name -> module, in the order ``--help`` lists them.
 COMMANDS: dict[str, str] = {
+    "fleet": "nerd_herd_ros.commands.fleet",
     "config": "nerd_herd_ros.commands.config",
     "topics": "nerd_herd_ros.commands.topics",
+    "view": "nerd_herd_ros.commands.view",
 }
 
 

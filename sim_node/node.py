@@ -290,6 +290,10 @@ class SimNode(Node):
         arr.status = [status]
         self.pub_status.publish(arr)
 
+    def publish_status_now(self) -> None:
+        """Publish the ground-truth status of the current tick (e.g. once more at the end of a run)."""
+        self._publish_status(to_time(self.sim.t))
+
     def summary(self) -> str:
         gt = self.sim.ground_truth()
         return (f"sim_node: {gt.t:.1f} s simulated, {int(gt.delivered.sum())} pucks delivered, "

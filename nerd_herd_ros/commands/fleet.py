@@ -1,0 +1,37 @@
+"""``nerd_herd fleet``: bring up sim_node plus a behavior_node (and learner_node) per robot over DDS."""
+
+from __future__ import annotations
+
+import argparse
+
+from nerd_herd_ros.fleet import FleetConfig, load_fleet
+from nerd_herd_ros.params import leaf_specs
+
+
+def add_fleet_flags(p: argparse.ArgumentParser) -> None:
+    """One flag per FleetConfig field (``--robots``, ``--task``, ...), default: the fleet file's value."""
+    p.add_argument("--config", help="fleet YAML (sections fleet, world, behavior, learner); default: built-in")
+    for spec in leaf_specs(FleetConfig):
+        flag = "--" + spec.name.replace("_", "-")
+        kind = spec.kind if spec.kind in (int, float) else str
+        p.add_argument(flag, dest=spec.name, type=kind, default=None, choices=spec.choices,
+                       help=f"{spec.description} (default {spec.default!r})")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fleet", help="run a simulated fleet over ROS 2 (sim_node + behavior/learner nodes)",
+                       description="Bring up sim_node and one behavior_node (and learner_node) per robot, "
+                       "run for --duration simulated seconds, optionally record a bag, print a summary.")
+    add_fleet_flags(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from nerd_herd_ros.ros.fleet import Fleet
+
+    overrides = {spec.name: getattr(args, spec.name) for spec in leaf_specs(FleetConfig)}
+    ff = load_fleet(args.config, overrides)
+    result = Fleet(ff, progress=not args.quiet).run()
+    print(result.text())
+    return 1 if result.failures else (130 if result.interrupted else 0)

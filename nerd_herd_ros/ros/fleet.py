@@ -1,0 +1,337 @@
+"""Bring a fleet up: sim_node plus a behavior_node (and learner_node) per robot.
+
+Two ways, as :class:`~nerd_herd_ros.fleet.FleetConfig.processes` says:
+
+* ``one``: every node in this process on one ``SingleThreadedExecutor``
+  (cheapest on CPU: no serialisation between processes is saved, but there is
+  one interpreter and one DDS participant per node only);
+* ``multi``: one OS process per node, started exactly as ``ros2 run
+  nerd_herd_ros <node> --ros-args ...`` would start them (``python -m <pkg>.node``),
+  with the same parameters.
+
+Either way a :class:`FleetMonitor` node in this process follows ``/clock``,
+``/ground_truth/status`` and every robot's ``behavior`` topic, draws the
+progress bar and builds the summary; an optional recorder writes the bag.
+Ctrl-C stops everything cleanly; a node process that dies is reported.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from nerd_herd_ros import topics
+from nerd_herd_ros.fleet import FleetFile
+from nerd_herd_ros.params import flatten
+
+LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass
+class FleetResult:
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    delivered: int = 0
+    in_home: int = 0
+    collisions: int = 0
+    behavior_time: dict[str, float] = field(default_factory=dict)
+    status: dict[str, str] = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+    interrupted: bool = False
+    bag: str = ""
+    recorded: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else 0.0
+
+    def text(self) -> str:
+        lines = [f"simulated {self.sim_time:.1f} s in {self.wall_time:.1f} s wall ({self.real_time_factor:.2f}x)",
+                 f"pucks delivered: {self.delivered} (in the home region now: {self.in_home})",
+                 f"robot-robot collisions: {self.collisions}"]
+        total = sum(self.behavior_time.values())
+        if total > 0:
+            lines.append("time per behavior (robot-seconds):")
+            for name, t in sorted(self.behavior_time.items(), key=lambda kv: -kv[1]):
+                lines.append(f"  {name or '(none)':<18} {t:8.1f} s  {100 * t / total:5.1f} %")
+        if self.bag:
+            lines.append(f"bag: {self.bag} ({sum(self.recorded.values())} messages)")
+        for failure in self.failures:
+            lines.append(f"FAILED: {failure}")
+        if self.interrupted:
+            lines.append("interrupted before the end of the run")
+        return "\n".join(lines)
+
+
+class FleetMonitor(Node):
+    """Follows the run from the outside: sim time, ground-truth status, each robot's active behavior."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__("fleet_monitor")
+        self.t = 0.0
+        self.status: dict[str, str] = {}
+        self.current = [""] * n
+        self.time_in: dict[str, float] = defaultdict(float)
+        self._last_t = 0.0
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
+        self.create_subscription(DiagnosticArray, topics.GT_STATUS, self._on_status, 10)
+        for i in range(n):
+            self.create_subscription(String, topics.robot_topic(i, topics.BEHAVIOR),
+                                     lambda msg, i=i: self._on_behavior(i, msg), LATCHED)
+
+    def _on_clock(self, msg: Clock) -> None:
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        dt = t - self._last_t
+        if dt > 0:
+            for name in self.current:
+                self.time_in[name] += dt
+        self._last_t = self.t = t
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            self.status.update({kv.key: kv.value for kv in st.values})
+
+    def _on_behavior(self, i: int, msg: String) -> None:
+        self.current[i] = msg.data
+
+
+def _progress(t: float, total: float, wall: float, stream: Any = sys.stderr) -> None:
+    frac = min(max(t / total, 0.0), 1.0) if total > 0 else 1.0
+    width = 30
+    bar = "#" * int(frac * width) + "." * (width - int(frac * width))
+    rtf = t / wall if wall > 0 else 0.0
+    stream.write(f"\r[{bar}] {t:7.1f}/{total:.0f} s sim  {rtf:5.1f}x ")
+    stream.flush()
+
+
+def sim_parameters(ff: FleetFile) -> dict[str, Any]:
+    world = flatten(ff.world_config())
+    f = ff.fleet
+    world.update({"mode": f.mode, "real_time_factor": f.real_time_factor, "duration": f.duration,
+                  "lockstep_timeout": f.lockstep_timeout})
+    return world
+
+
+def behavior_parameters(ff: FleetFile, i: int) -> dict[str, Any]:
+    from nerd_herd_ros.behaviors.params import BehaviorParams
+    from nerd_herd_ros.params import build
+
+    out = flatten(build(BehaviorParams, ff.behavior))
+    out.update({"task": ff.fleet.task, "robot_id": i, "seed": ff.fleet.seed, "use_sim_time": True})
+    return out
+
+
+def learner_parameters(ff: FleetFile, i: int, table_dir: str) -> dict[str, Any]:
+    from nerd_herd_ros.learning.config import LearnerParams
+    from nerd_herd_ros.params import build
+
+    out = flatten(build(LearnerParams, ff.learner))
+    out.update({"strategy": ff.fleet.learning_strategy, "robot_id": i, "seed": ff.fleet.seed, "use_sim_time": True,
+                "table_file": str(Path(table_dir) / f"robot_{i}_learner.json"), "start_fresh": True})
+    return out
+
+
+def _overrides(params: dict[str, Any]) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in params.items()]
+
+
+class Fleet:
+    """Starts, runs and stops one fleet; :meth:`run` returns the :class:`FleetResult`."""
+
+    def __init__(self, ff: FleetFile, progress: bool = True, table_dir: str | None = None) -> None:
+        self.ff = ff
+        self.progress = progress
+        self.table_dir = table_dir or tempfile.mkdtemp(prefix="nerd_herd_tables_")
+        self.result = FleetResult()
+        self.recorder: Any = None
+
+    # -- recording ------------------------------------------------------------------------------------
+    def _start_recorder(self, executor: SingleThreadedExecutor) -> None:
+        if not self.ff.fleet.record:
+            return
+        from nerd_herd_ros.ros.recorder import Recorder
+
+        self.recorder = Recorder.in_executor(executor, self.ff.fleet.record)
+        self.recorder.start()
+
+    def _stop_recorder(self) -> None:
+        if self.recorder is None:
+            return
+        self.recorder.close()
+        self.result.bag = str(self.ff.fleet.record)
+        self.result.recorded = dict(self.recorder.counts)
+
+    # -- running --------------------------------------------------------------------------------------
+    def run(self) -> FleetResult:
+        import rclpy
+
+        own_context = not rclpy.ok()
+        if own_context:
+            rclpy.init()
+        try:
+            if self.ff.fleet.processes == "one":
+                self._run_one_process()
+            else:
+                self._run_multi_process()
+        finally:
+            if own_context:
+                rclpy.try_shutdown()
+        return self.result
+
+    def _finish(self, monitor: FleetMonitor, wall: float) -> None:
+        r = self.result
+        r.sim_time = monitor.t
+        r.wall_time = wall
+        r.status = dict(monitor.status)
+        r.delivered = int(monitor.status.get("pucks_delivered", 0))
+        r.in_home = int(monitor.status.get("pucks_in_home", 0))
+        r.collisions = int(monitor.status.get("robot_collisions", 0))
+        r.behavior_time = dict(monitor.time_in)
+
+    def _run_one_process(self) -> None:
+        from behavior_node.node import BehaviorNode
+        from sim_node.node import SimNode
+
+        ff = self.ff
+        n = ff.fleet.robots
+        executor = SingleThreadedExecutor()
+        monitor = FleetMonitor(n)
+        executor.add_node(monitor)
+        self._start_recorder(executor)
+        nodes: list[Node] = []
+        try:
+            sim = SimNode(parameter_overrides=_overrides(sim_parameters(ff)))
+            nodes.append(sim)
+            for i in range(n):
+                nodes.append(BehaviorNode(namespace=topics.robot_namespace(i),
+                                          parameter_overrides=_overrides(behavior_parameters(ff, i))))
+            if ff.with_learners:
+                from learner_node.node import LearnerNode
+
+                for i in range(n):
+                    nodes.append(LearnerNode(namespace=topics.robot_namespace(i),
+                                             parameter_overrides=_overrides(learner_parameters(ff, i, self.table_dir))))
+            for node in nodes:
+                executor.add_node(node)
+            start = time.monotonic()
+            last_bar = 0.0
+            try:
+                while not sim.done:
+                    executor.spin_once(timeout_sec=0.05)
+                    now = time.monotonic()
+                    if self.progress and now - last_bar > 0.5:
+                        _progress(sim.sim.t, ff.fleet.duration, now - start)
+                        last_bar = now
+                # Let the last status and behavior messages arrive.
+                sim.publish_status_now()
+                end = time.monotonic() + 0.3
+                while time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.02)
+            except KeyboardInterrupt:
+                self.result.interrupted = True
+            if self.progress:
+                _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
+                sys.stderr.write("\n")
+            self._finish(monitor, time.monotonic() - start)
+            monitor.t = sim.sim.t
+            self.result.sim_time = sim.sim.t
+        finally:
+            self._stop_recorder()
+            for node in [*nodes, monitor]:
+                executor.remove_node(node)
+                node.destroy_node()
+            executor.shutdown()
+
+    def _run_multi_process(self) -> None:
+        ff = self.ff
+        n = ff.fleet.robots
+        tmp = Path(tempfile.mkdtemp(prefix="nerd_herd_fleet_"))
+        procs: list[tuple[str, subprocess.Popen[bytes]]] = []
+        executor = SingleThreadedExecutor()
+        monitor = FleetMonitor(n)
+        executor.add_node(monitor)
+        self._start_recorder(executor)
+        start = time.monotonic()
+        try:
+            procs.append(("sim_node", _spawn("sim_node", tmp / "sim.yaml", "sim_node", None, sim_parameters(ff))))
+            for i in range(n):
+                ns = topics.robot_namespace(i)
+                procs.append((f"{ns}/behavior_node", _spawn("behavior_node", tmp / f"behavior_{i}.yaml",
+                                                            "behavior_node", ns, behavior_parameters(ff, i))))
+                if ff.with_learners:
+                    procs.append((f"{ns}/learner_node", _spawn("learner_node", tmp / f"learner_{i}.yaml",
+                                                               "learner_node", ns,
+                                                               learner_parameters(ff, i, self.table_dir))))
+            sim_proc = procs[0][1]
+            last_bar = 0.0
+            reported: set[str] = set()
+            try:
+                while sim_proc.poll() is None:
+                    executor.spin_once(timeout_sec=0.05)
+                    for name, p in procs[1:]:
+                        if p.poll() is not None and name not in reported:
+                            reported.add(name)
+                            self.result.failures.append(f"{name} exited with code {p.returncode} during the run")
+                    now = time.monotonic()
+                    if self.progress and now - last_bar > 0.5:
+                        _progress(monitor.t, ff.fleet.duration, now - start)
+                        last_bar = now
+                end = time.monotonic() + 0.5
+                while time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.02)
+            except KeyboardInterrupt:
+                self.result.interrupted = True
+            if self.progress:
+                _progress(monitor.t, ff.fleet.duration, time.monotonic() - start)
+                sys.stderr.write("\n")
+            if sim_proc.returncode not in (0, None):
+                self.result.failures.append(f"sim_node exited with code {sim_proc.returncode}")
+            self._finish(monitor, time.monotonic() - start)
+        finally:
+            for _, p in procs:
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            deadline = time.monotonic() + 10.0
+            for name, p in procs:
+                try:
+                    p.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    self.result.failures.append(f"{name} did not stop on SIGINT and was killed")
+            self._stop_recorder()
+            executor.remove_node(monitor)
+            monitor.destroy_node()
+            executor.shutdown()
+
+
+def _spawn(package: str, params_file: Path, node: str, namespace: str | None,
+           params: dict[str, Any]) -> subprocess.Popen[bytes]:
+    """Start ``package.node`` as ``ros2 run nerd_herd_ros <package>`` would, with a params file."""
+    params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": _plain(params)}}))
+    cmd = [sys.executable, "-m", f"{package}.node", "--ros-args", "--params-file", str(params_file)]
+    if namespace:
+        cmd += ["-r", f"__ns:=/{namespace}"]
+    env = dict(os.environ)
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)  # stderr inherited: node errors show
+
+
+def _plain(params: dict[str, Any]) -> dict[str, Any]:
+    return {k: (list(v) if isinstance(v, (list, tuple)) else v) for k, v in params.items()}
+
