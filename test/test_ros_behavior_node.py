@@ -1,0 +1,118 @@
+"""behavior_node over real DDS: wandering stays in the arena, foraging delivers, bad input is survived."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+
+def _params(d: dict[str, object]):
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in d.items()]
+
+
+@pytest.fixture()
+def executor(ros):
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor()
+    yield ex
+    for node in list(ex.get_nodes()):
+        ex.remove_node(node)
+        node.destroy_node()
+    ex.shutdown()
+
+
+def _fleet(executor, n: int, task: str, world: dict[str, object], duration: float,
+           behavior: dict[str, object] | None = None):
+    from behavior_node.node import BehaviorNode
+    from sim_node.node import SimNode
+
+    sim = SimNode(parameter_overrides=_params({"robots.count": n, "duration": duration, "mode": "lockstep",
+                                               "lockstep_timeout": 2.0, **world}))
+    executor.add_node(sim)
+    nodes = []
+    for i in range(n):
+        node = BehaviorNode(namespace=f"robot_{i}",
+                            parameter_overrides=_params({"task": task, "use_sim_time": True, **(behavior or {})}))
+        executor.add_node(node)
+        nodes.append(node)
+    return sim, nodes
+
+
+def _run(executor, sim, wall: float, every=None) -> None:
+    end = time.monotonic() + wall
+    while not sim.done and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+        if every is not None:
+            every()
+
+
+def test_wandering_robots_stay_in_the_arena(ros, executor) -> None:
+    sim, nodes = _fleet(executor, 3, "safe_wander", {"pucks.count": 0, "seed": 4}, duration=40.0)
+    inside = []
+    start = sim.sim.ground_truth().poses.copy()
+    moved = np.zeros(3)
+
+    def check() -> None:
+        p = sim.sim.ground_truth().poses
+        inside.append(bool(np.all((p[:, :2] > 0) & (p[:, :2] < 5.0))))
+        moved[:] = np.maximum(moved, np.linalg.norm(p[:, :2] - start[:, :2], axis=1))
+
+    _run(executor, sim, 120.0, check)
+    assert sim.done, f"only {sim.sim.t} s simulated"
+    assert all(inside)
+    ticks = np.array([n.ticks for n in nodes])
+    assert np.all(ticks >= 390)  # every robot answered (almost) every one of the 400 ticks
+    assert sim.lockstep_timeouts == 0
+    assert np.all(moved > 0.5), moved  # every robot kept moving (safe-wandering's specification)
+
+
+def test_foraging_delivers_a_puck(ros, executor) -> None:
+    world = {"arena.width": 3.0, "arena.height": 3.0, "arena.home": [0.0, 0.0, 1.0, 1.0],
+             "pucks.count": 12, "pucks.pile": [1.9, 1.9, 0.3], "robots.start": "region",
+             "robots.start_region": [0.2, 1.2, 1.4, 2.8], "seed": 2}
+    # The robots' own knowledge of where home is (a parameter, never ground truth).
+    sim, _ = _fleet(executor, 3, "forage", world, duration=240.0, behavior={"home.region": [0.0, 0.0, 1.0, 1.0]})
+    _run(executor, sim, 150.0, None)
+    delivered = int(sim.sim.ground_truth().delivered.sum())
+    assert delivered >= 1, f"no puck delivered in {sim.sim.t:.0f} s"
+
+
+def test_bad_radio_payload_and_nan_position_are_dropped(ros, executor) -> None:
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from rclpy.node import Node
+    from std_msgs.msg import UInt8MultiArray
+
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    executor.add_node(node)
+    pub = Node("bad_input")
+    executor.add_node(pub)
+    rx = pub.create_publisher(UInt8MultiArray, "/robot_0/radio/rx", 10)
+    pose = pub.create_publisher(PoseWithCovarianceStamped, "/robot_0/position", 10)
+    end = time.monotonic() + 10.0
+    while time.monotonic() < end and (node.rejected["radio"] == 0 or node.rejected["position"] == 0):
+        bad = UInt8MultiArray()
+        bad.data = b"\x01\x02\x03\x04"
+        rx.publish(bad)
+        msg = PoseWithCovarianceStamped()
+        msg.pose.pose.position.x = math.nan
+        msg.pose.pose.orientation.w = 1.0
+        pose.publish(msg)
+        executor.spin_once(timeout_sec=0.05)
+    assert node.rejected["radio"] >= 1
+    assert node.rejected["position"] >= 1
+
+
+def test_namespace_gives_the_robot_id(ros) -> None:
+    from behavior_node.node import robot_id_from_namespace
+
+    assert robot_id_from_namespace("/robot_12") == 12
+    assert robot_id_from_namespace("/fleet/robot_3/") == 3
+    assert robot_id_from_namespace("/") is None
