@@ -39,6 +39,7 @@ setup(
         "scipy",
         "matplotlib",
         "mcap",
+        "mcap-ros2-support>=0.5",
         "pillow",
     ],
     extras_require={

@@ -16,6 +16,7 @@ from nerd_herd_ros.params import ConfigError
 
 #: Subcommand name -> module, in the order ``--help`` lists them.
 COMMANDS: dict[str, str] = {
+    "demo": "nerd_herd_ros.commands.demo",
     "fleet": "nerd_herd_ros.commands.fleet",
     "config": "nerd_herd_ros.commands.config",
     "topics": "nerd_herd_ros.commands.topics",

@@ -1,0 +1,86 @@
+"""``nerd_herd demo``: the main job -- a foraging fleet over ROS 2, recorded, drawn and summarised."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "demo", help="run a foraging fleet of 7 robots over DDS, record a bag, draw it, print a summary",
+        description="The demo fleet on the embedded default config: sim_node and one behavior_node per robot in "
+        "one process (lockstep), foraging for --duration simulated seconds, recorded to OUT/bag and drawn to "
+        "OUT/run.png in the style of the thesis's Real Time Viewer. --headless runs the same controllers "
+        "without ROS.")
+    p.add_argument("--robots", type=int, default=7, help="number of robots (default 7)")
+    p.add_argument("--duration", type=float, default=180.0, help="simulated seconds (default 180)")
+    p.add_argument("--task", default="forage", help="task of every robot (default forage)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
+    p.add_argument("--out", default="nerd_herd_demo", help="output directory (default ./nerd_herd_demo)")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag (and draw no picture)")
+    p.add_argument("--headless", action="store_true", help="no ROS: simulator and controllers in one loop")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.headless:
+        return _headless(args, out)
+    try:
+        import rclpy  # noqa: F401 - probe only
+    except ImportError as exc:
+        print(f"nerd_herd demo: rclpy is not importable ({exc}); running headless instead", file=sys.stderr)
+        return _headless(args, out)
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros.fleet import Fleet
+
+    record = "" if args.no_record else str(out / "bag")
+    picture = "" if args.no_record else str(out / "run.png")
+    if record:
+        _fresh_dir(Path(record))
+    ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed,
+                           "record": record, "picture": picture})
+    print(f"nerd_herd demo: {args.robots} robots, task {args.task}, {args.duration:.0f} s simulated, over DDS "
+          f"(ROS_DOMAIN_ID={_domain()}), one process, lockstep", flush=True)
+    result = Fleet(ff, progress=not args.quiet).run()
+    print(result.text())
+    if picture and result.bag:
+        from nerd_herd_ros.viz.bagread import read_ground_truth
+        from nerd_herd_ros.viz.rtv import render_still
+
+        gt = read_ground_truth(result.bag)
+        render_still(gt.arena, gt.run, picture)
+        print(f"picture: {picture} (Real Time Viewer style; `nerd_herd view {result.bag} --gif` animates it)")
+    return 1 if result.failures else (130 if result.interrupted else 0)
+
+
+def _headless(args: argparse.Namespace, out: Path) -> int:
+    from nerd_herd_ros.headless import run_headless
+    from nerd_herd_ros.params import build
+    from nerd_herd_ros.sim.config import SimConfig
+
+    world = build(SimConfig, {"robots": {"count": args.robots}, "seed": args.seed})
+    print(f"nerd_herd demo: {args.robots} robots, task {args.task}, {args.duration:.0f} s simulated, headless")
+    result = run_headless(world, args.task, args.duration, progress=not args.quiet)
+    print(result.text())
+    return 0
+
+
+def _fresh_dir(bag: Path) -> None:
+    """A bag directory must not exist yet: move an old demo bag aside rather than overwrite it."""
+    if bag.exists():
+        k = 1
+        while bag.with_name(f"{bag.name}.old{k}").exists():
+            k += 1
+        bag.rename(bag.with_name(f"{bag.name}.old{k}"))
+        print(f"nerd_herd demo: moved the previous bag to {bag.name}.old{k}", file=sys.stderr)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+
+
+def _domain() -> str:
+    import os
+
+    return os.environ.get("ROS_DOMAIN_ID", "0")
