@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -29,10 +30,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.headless:
         return _headless(args, out)
-    try:
-        import rclpy  # noqa: F401 - probe only
-    except ImportError as exc:
-        print(f"nerd_herd demo: rclpy is not importable ({exc}); running headless instead", file=sys.stderr)
+    if importlib.util.find_spec("rclpy") is None:
+        print("nerd_herd demo: rclpy is not installed; running headless instead", file=sys.stderr)
         return _headless(args, out)
     from nerd_herd_ros.fleet import load_fleet
     from nerd_herd_ros.ros.fleet import Fleet
