@@ -43,6 +43,9 @@ class FleetConfig:
     processes: str = param("one", "one: every node in this process on one executor (cheapest); "
                            "multi: one OS process per node, as ros2 run / ros2 launch start them.",
                            choices=("one", "multi"))
+    executor: str = param("events", "processes=one: rclpy executor, events (rclpy.experimental EventsExecutor, about "
+                          "twice as fast) or single_threaded (the classic SingleThreadedExecutor).",
+                          choices=("events", "single_threaded"))
     record: str = param("", "Record a bag into this directory ('' = do not record).")
     picture: str = param("", "Render the recorded run to this PNG ('' = no picture; needs record).")
     lockstep_timeout: float = param(2.0, "lockstep: longest wall wait for the robots' commands, s.", low=0.01,

@@ -30,7 +30,7 @@ from typing import Any
 
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
@@ -211,7 +211,7 @@ class Fleet:
 
         ff = self.ff
         n = ff.fleet.robots
-        executor = SingleThreadedExecutor()
+        executor = make_executor(ff.fleet.executor)
         monitor = FleetMonitor(n)
         executor.add_node(monitor)
         self._start_recorder(executor)
@@ -319,6 +319,15 @@ class Fleet:
             executor.remove_node(monitor)
             monitor.destroy_node()
             executor.shutdown()
+
+
+def make_executor(kind: str) -> Executor:
+    """The executor of a one-process fleet: ``events`` (experimental EventsExecutor) or ``single_threaded``."""
+    if kind == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
 
 
 def _spawn(package: str, params_file: Path, node: str, namespace: str | None,
