@@ -17,7 +17,6 @@ import math
 import statistics
 import time
 
-
 from nerd_herd_ros import rng as rngmod
 from nerd_herd_ros.behaviors.controller import make_controller
 from nerd_herd_ros.params import build
