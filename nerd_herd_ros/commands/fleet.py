@@ -10,7 +10,8 @@ from nerd_herd_ros.params import leaf_specs
 
 def add_fleet_flags(p: argparse.ArgumentParser) -> None:
     """One flag per FleetConfig field (``--robots``, ``--task``, ...), default: the fleet file's value."""
-    p.add_argument("--config", help="fleet YAML (sections fleet, world, behavior, learner); default: built-in")
+    p.add_argument("--config", help="fleet YAML (sections fleet, world, behavior, learner); default: the built-in "
+                   "defaults, written out in config/fleet.yaml")
     for spec in leaf_specs(FleetConfig):
         flag = "--" + spec.name.replace("_", "-")
         kind = spec.kind if spec.kind in (int, float) else str
