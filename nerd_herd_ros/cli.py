@@ -20,6 +20,9 @@ COMMANDS: dict[str, str] = {
     "fleet": "nerd_herd_ros.commands.fleet",
     "config": "nerd_herd_ros.commands.config",
     "topics": "nerd_herd_ros.commands.topics",
+    "record": "nerd_herd_ros.commands.record",
+    "info": "nerd_herd_ros.commands.info",
+    "play": "nerd_herd_ros.commands.play",
     "view": "nerd_herd_ros.commands.view",
 }
 

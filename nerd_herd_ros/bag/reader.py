@@ -1,0 +1,435 @@
+"""Read rosbag2 MCAP bags without ROS: summarise, iterate, recover truncated files.
+
+A bag is a directory with ``metadata.yaml`` naming its ``.mcap`` files, a
+directory with ``.mcap`` files but no ``metadata.yaml`` (a recorder that was
+killed), or a bare ``.mcap`` file.  Finished files are read through their
+summary with the ``mcap`` library; a file without a summary (truncated by a
+crash) is scanned record by record, keeping every complete record, including
+the complete messages of a chunk cut off in the middle.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import zlib
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from nerd_herd_ros.bag import writer as w
+from nerd_herd_ros.bag.metadata import BagMetadata, load_qos
+
+
+class BagReadError(RuntimeError):
+    """Not a bag, or unreadable; the message names the path."""
+
+
+@dataclass
+class ChannelInfo:
+    id: int
+    topic: str
+    type: str
+    message_encoding: str
+    schema_encoding: str
+    schema: str
+    metadata: dict[str, str]
+
+    @property
+    def offered_qos_profiles(self) -> list[dict]:
+        return load_qos(self.metadata.get("offered_qos_profiles", ""))
+
+    @property
+    def type_hash(self) -> str:
+        return self.metadata.get("topic_type_hash", "")
+
+
+@dataclass
+class TopicSummary:
+    name: str
+    type: str
+    message_count: int
+    serialization_format: str = "cdr"
+    offered_qos_profiles: list[dict] = field(default_factory=list)
+
+
+@dataclass
+class BagSummary:
+    path: Path
+    files: list[Path]
+    size_bytes: int
+    storage_identifier: str
+    ros_distro: str
+    start_ns: int
+    end_ns: int
+    message_count: int
+    topics: list[TopicSummary]
+    complete: bool  # every file has its summary section (finished cleanly)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def duration_ns(self) -> int:
+        return max(0, self.end_ns - self.start_ns) if self.message_count else 0
+
+
+@dataclass
+class BagMessage:
+    channel: ChannelInfo
+    log_time: int
+    publish_time: int
+    data: bytes
+
+    @property
+    def topic(self) -> str:
+        return self.channel.topic
+
+
+# -- locating the files ---------------------------------------------------------------------------------
+def bag_files(path: str | os.PathLike[str]) -> tuple[list[Path], BagMetadata | None]:
+    """The ``.mcap`` files of a bag and its metadata.yaml (None if absent or unreadable)."""
+    p = Path(path)
+    if p.is_file():
+        if p.name == "metadata.yaml":
+            p = p.parent
+        else:
+            return [p], None
+    if not p.is_dir():
+        raise BagReadError(f"no bag at {p}: not a file or directory")
+    meta = None
+    mfile = p / "metadata.yaml"
+    if mfile.is_file():
+        try:
+            meta = BagMetadata.from_yaml(mfile.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise BagReadError(f"cannot read {mfile}: {exc}") from exc
+    if meta is not None and meta.files:
+        files = [p / f.path for f in meta.files]
+        missing = [f for f in files if not f.is_file()]
+        if missing:
+            raise BagReadError(f"bag {p}: metadata.yaml lists missing file(s) {', '.join(map(str, missing))}")
+        return files, meta
+    files = sorted(f for f in p.glob("*.mcap") if f.is_file())
+    if not files:
+        raise BagReadError(f"no bag at {p}: no metadata.yaml and no .mcap file")
+    return files, meta
+
+
+def _check_magic(f, path: Path) -> None:
+    head = f.read(8)
+    if head != w.MAGIC:
+        raise BagReadError(f"{path} is not an MCAP file (bad magic)")
+
+
+# -- tolerant linear scan ---------------------------------------------------------------------------------
+@dataclass
+class ScanResult:
+    """What a linear scan found; ``truncated`` when the file ends inside a record or has no footer."""
+
+    channels: dict[int, ChannelInfo] = field(default_factory=dict)
+    messages: int = 0
+    truncated: bool = False
+    bad_chunks: int = 0
+    footer: bool = False
+    rosbag2_metadata: str | None = None
+
+
+def _read_str(b: bytes | memoryview, o: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from("<I", b, o)
+    o += 4
+    if o + n > len(b):
+        raise ValueError("string runs past the record")
+    return bytes(b[o:o + n]).decode("utf-8"), o + n
+
+
+def _read_map(b: bytes | memoryview, o: int) -> tuple[dict[str, str], int]:
+    (n,) = struct.unpack_from("<I", b, o)
+    o += 4
+    end = o + n
+    out = {}
+    while o < end:
+        k, o = _read_str(b, o)
+        v, o = _read_str(b, o)
+        out[k] = v
+    return out, end
+
+
+def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iterator[BagMessage]:
+    """Every complete message of an MCAP file in file order, tolerating a truncated or damaged tail.
+
+    Fills ``result`` (channels seen, counts, whether the file was truncated).
+    Chunks must be uncompressed (as this package writes them) or lz4/zstd if
+    those modules are installed; a chunk whose CRC does not match is skipped.
+    """
+    res = result if result is not None else ScanResult()
+    path = Path(path)
+    schemas: dict[int, tuple[str, str, str]] = {}
+
+    def records(buf: bytes | memoryview, partial: bool) -> Iterator[BagMessage]:
+        o, n = 0, len(buf)
+        while o + 9 <= n:
+            op, length = w._REC.unpack_from(buf, o)
+            body_start = o + 9
+            if body_start + length > n:
+                if not partial:
+                    res.bad_chunks += 1
+                return
+            yield from handle(op, memoryview(buf)[body_start:body_start + length], inner=True)
+            o = body_start + length
+
+    def handle(op: int, body: memoryview, inner: bool) -> Iterator[BagMessage]:
+        if op == w.OP_SCHEMA:
+            (sid,) = struct.unpack_from("<H", body, 0)
+            name, o = _read_str(body, 2)
+            enc, o = _read_str(body, o)
+            (dn,) = struct.unpack_from("<I", body, o)
+            schemas[sid] = (name, enc, bytes(body[o + 4:o + 4 + dn]).decode("utf-8", "replace"))
+        elif op == w.OP_CHANNEL:
+            cid, sid = struct.unpack_from("<HH", body, 0)
+            topic, o = _read_str(body, 4)
+            enc, o = _read_str(body, o)
+            meta, o = _read_map(body, o)
+            name, senc, text = schemas.get(sid, ("", "", ""))
+            res.channels.setdefault(cid, ChannelInfo(cid, topic, name, enc, senc, text, meta))
+        elif op == w.OP_MESSAGE:
+            cid, _seq, log, pub = struct.unpack_from("<HIQQ", body, 0)
+            ch = res.channels.get(cid)
+            if ch is not None:
+                res.messages += 1
+                yield BagMessage(ch, log, pub, bytes(body[22:]))
+        elif op == w.OP_CHUNK and not inner:
+            yield from chunk(body, partial=False)
+        elif op == w.OP_METADATA:
+            name, o = _read_str(body, 0)
+            meta, _ = _read_map(body, o)
+            if name == "rosbag2":
+                res.rosbag2_metadata = meta.get("serialized_metadata")
+
+    def chunk(body: memoryview, partial: bool) -> Iterator[BagMessage]:
+        if len(body) < 8 + 8 + 8 + 4 + 4:
+            return
+        _start, _end, usize, crc = struct.unpack_from("<QQQI", body, 0)
+        comp, o = _read_str(body, 28)
+        (rlen,) = struct.unpack_from("<Q", body, o) if o + 8 <= len(body) else (0,)
+        data = body[o + 8:o + 8 + rlen]
+        if comp:
+            if partial:
+                return
+            data = _decompress(comp, bytes(data), usize)
+            if data is None:
+                res.bad_chunks += 1
+                return
+        elif not partial and crc and zlib.crc32(data) != crc:
+            res.bad_chunks += 1
+            return
+        yield from records(data, partial)
+
+    with open(path, "rb") as f:
+        _check_magic(f, path)
+        while True:
+            head = f.read(9)
+            if len(head) < 9:
+                res.truncated = True
+                return
+            op, length = w._REC.unpack(head)
+            if length > 1 << 40:
+                res.truncated = True
+                return
+            body = f.read(length)
+            if len(body) < length:
+                res.truncated = True
+                if op == w.OP_CHUNK:
+                    try:
+                        yield from chunk(memoryview(body), partial=True)
+                    except (struct.error, ValueError, UnicodeDecodeError):
+                        pass
+                return
+            if op == w.OP_FOOTER:
+                res.footer = True
+                return
+            if op == w.OP_DATA_END:
+                continue
+            try:
+                yield from handle(op, memoryview(body), inner=False)
+            except (struct.error, ValueError, UnicodeDecodeError):
+                res.bad_chunks += 1
+
+
+def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
+    try:
+        if comp == "lz4":
+            import lz4.frame
+
+            return lz4.frame.decompress(data)
+        if comp == "zstd":
+            try:
+                from compression import zstd  # Python 3.14
+            except ImportError:
+                try:
+                    from backports import zstd  # type: ignore[no-redef]
+                except ImportError:
+                    import zstandard
+
+                    return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+            return zstd.decompress(data)
+    except Exception:  # noqa: BLE001 -- any decoder failure is a bad chunk
+        return None
+    return None
+
+
+# -- summaries --------------------------------------------------------------------------------------------
+def _summary_of_file(path: Path):
+    """The mcap library's Summary of a finished file, or None when it has none (truncated)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as f:
+            _check_magic(f, path)
+            f.seek(0)
+            summary = make_reader(f).get_summary()
+    except (McapError, struct.error, OSError, ValueError, EOFError):
+        return None
+    except Exception:  # noqa: BLE001 -- mcap raises assorted errors on damaged footers
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    return summary
+
+
+def channels_of(summary) -> dict[int, ChannelInfo]:
+    out = {}
+    for cid, ch in summary.channels.items():
+        sc = summary.schemas.get(ch.schema_id)
+        out[cid] = ChannelInfo(cid, ch.topic, sc.name if sc else "", ch.message_encoding,
+                               sc.encoding if sc else "", sc.data.decode("utf-8", "replace") if sc else "",
+                               dict(ch.metadata))
+    return out
+
+
+def summarize(path: str | os.PathLike[str]) -> BagSummary:
+    """Duration, message counts per topic, types, sizes of a bag (directory or ``.mcap`` file)."""
+    files, meta = bag_files(path)
+    topics: dict[str, TopicSummary] = {}
+    start, end, count = None, 0, 0
+    complete = True
+    notes: list[str] = []
+    for f in files:
+        summary = _summary_of_file(f)
+        if summary is not None:
+            st = summary.statistics
+            chans = channels_of(summary)
+            per = dict(st.channel_message_counts)
+            if st.message_count:
+                start = st.message_start_time if start is None else min(start, st.message_start_time)
+                end = max(end, st.message_end_time)
+            count += st.message_count
+        else:
+            complete = False
+            res = ScanResult()
+            per = {}
+            for m in scan(f, res):
+                per[m.channel.id] = per.get(m.channel.id, 0) + 1
+                start = m.log_time if start is None else min(start, m.log_time)
+                end = max(end, m.log_time)
+            count += res.messages
+            chans = res.channels
+            what = "truncated" if res.truncated else "without summary"
+            notes.append(f"{f.name}: {what} (not finalised); {res.messages} complete messages found by scanning"
+                         + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "")
+                         + "; `nerd_herd info --recover` rewrites it as a complete bag")
+        for cid, ch in chans.items():
+            t = topics.get(ch.topic)
+            if t is None:
+                t = topics[ch.topic] = TopicSummary(ch.topic, ch.type, 0, ch.message_encoding,
+                                                    ch.offered_qos_profiles)
+            t.message_count += per.get(cid, 0)
+    size = sum(f.stat().st_size for f in files)
+    distro = meta.ros_distro if meta else ""
+    storage = meta.storage_identifier if meta else "mcap"
+    if meta is None and Path(path).is_dir():
+        notes.append("no metadata.yaml (the recorder did not finish)")
+    return BagSummary(Path(path), files, size, storage, distro, start or 0, end, count,
+                      sorted(topics.values(), key=lambda t: t.name), complete, notes)
+
+
+# -- iteration --------------------------------------------------------------------------------------------
+def iter_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """Every message of the bag in log-time order (file order for a file without summary)."""
+    files, _ = bag_files(path)
+    want = None if topics is None else set(topics)
+    for f in files:
+        summary = _summary_of_file(f)
+        if summary is None:
+            for m in scan(f):
+                if want is None or m.channel.topic in want:
+                    yield m
+            continue
+        from mcap.reader import make_reader
+
+        chans = channels_of(summary)
+        with open(f, "rb") as fh:
+            reader = make_reader(fh)
+            for _schema, ch, msg in reader.iter_messages(topics=None if want is None else sorted(want),
+                                                          log_time_order=True):
+                yield BagMessage(chans[ch.id], msg.log_time, msg.publish_time, msg.data)
+
+
+def channels(path: str | os.PathLike[str]) -> dict[str, ChannelInfo]:
+    """Topic -> channel (type, schema, QoS metadata) of a bag."""
+    files, _ = bag_files(path)
+    out: dict[str, ChannelInfo] = {}
+    for f in files:
+        summary = _summary_of_file(f)
+        if summary is not None:
+            chans = channels_of(summary)
+        else:
+            res = ScanResult()
+            for _ in scan(f, res):
+                pass
+            chans = res.channels
+        for ch in chans.values():
+            out.setdefault(ch.topic, ch)
+    return out
+
+
+# -- recovery ---------------------------------------------------------------------------------------------
+def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[BagMetadata, ScanResult]:
+    """Rewrite the complete messages of a (truncated) bag into a new, finished bag at ``dst``.
+
+    Keeps topics, types, schemas, QoS metadata and both timestamps of every
+    message; the result has a summary, the rosbag2 metadata record and
+    metadata.yaml.
+    """
+    files, meta = bag_files(src)
+    custom = dict(meta.custom_data) if meta else {}
+    custom["recovered_from"] = str(Path(src))
+    bag = w.BagWriter(dst, chunk_size=4 << 20, chunk_interval=3600.0, custom_data=custom)
+    total = ScanResult()
+    try:
+        for f in files:
+            res = ScanResult()
+            ids: dict[int, int] = {}
+            for m in scan(f, res):
+                ch = m.channel
+                cid = ids.get(ch.id)
+                if cid is None:
+                    cid = ids[ch.id] = bag.add_topic(
+                        ch.topic, ch.type, ch.schema, encoding=ch.schema_encoding or "ros2msg",
+                        offered_qos_profiles=ch.offered_qos_profiles, type_hash=ch.type_hash,
+                        serialization_format=ch.message_encoding)
+                bag.write(cid, m.log_time, m.publish_time, m.data)
+            for ch in res.channels.values():  # topics without any surviving message
+                if ch.topic not in {c.topic for c in bag.channels.values()}:
+                    bag.add_topic(ch.topic, ch.type, ch.schema, encoding=ch.schema_encoding or "ros2msg",
+                                  offered_qos_profiles=ch.offered_qos_profiles, type_hash=ch.type_hash,
+                                  serialization_format=ch.message_encoding)
+            total.messages += res.messages
+            total.truncated |= res.truncated
+            total.bad_chunks += res.bad_chunks
+            total.channels.update({len(total.channels) + k: v for k, v in res.channels.items()})
+        out = bag.close()
+    except BaseException:
+        bag.abort()
+        raise
+    assert out is not None
+    return out, total

@@ -1,0 +1,342 @@
+"""The ROS-free bag writer/reader: rosbag2-compatible MCAP, checked with the independent readers (mcap, rosbags).
+
+No rclpy here: messages are serialized and message definitions generated with
+rosbags' own type store, so these tests also run where ROS is not installed.
+"""
+
+from __future__ import annotations
+
+import errno
+import shutil
+import struct
+import zlib
+from pathlib import Path
+
+import pytest
+import yaml
+
+from nerd_herd_ros.bag import metadata as md
+from nerd_herd_ros.bag import msgdefs, reader
+from nerd_herd_ros.bag.writer import BagError, BagWriter
+
+rosbags_typesys = pytest.importorskip("rosbags.typesys")
+TS = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
+
+STRING = "std_msgs/msg/String"
+SCAN = "sensor_msgs/msg/LaserScan"
+LATCHED = [md.qos_profile(reliability="reliable", durability="transient_local")]
+RELIABLE = [md.qos_profile(reliability="reliable")]
+BEST_EFFORT = [md.qos_profile(reliability="best_effort")]
+
+
+def definition(t: str) -> str:
+    return TS.generate_msgdef(t, ros_version=2)[0]
+
+
+def string_cdr(text: str) -> bytes:
+    return bytes(TS.serialize_cdr(TS.types[STRING](data=text), STRING))
+
+
+def scan_cdr(t_ns: int) -> bytes:
+    Time, Header, Scan = TS.types["builtin_interfaces/msg/Time"], TS.types["std_msgs/msg/Header"], TS.types[SCAN]
+    import numpy as np
+
+    h = Header(stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="base_link")
+    msg = Scan(header=h, angle_min=-0.5, angle_max=0.5, angle_increment=1.0, time_increment=0.0, scan_time=0.1,
+               range_min=0.0, range_max=0.3, ranges=np.array([0.1, 0.2], dtype=np.float32),
+               intensities=np.array([], dtype=np.float32))
+    return bytes(TS.serialize_cdr(msg, SCAN))
+
+
+def write_bag(path: Path, n: int = 200, chunk_size: int = 4096, close: bool = True) -> BagWriter:
+    w = BagWriter(path, chunk_size=chunk_size, custom_data={"test": "yes"})
+    a = w.add_topic("/robot_0/behavior", STRING, definition(STRING), offered_qos_profiles=LATCHED,
+                    type_hash=TS.hash_rihs01(STRING))
+    b = w.add_topic("/robot_0/ir", SCAN, definition(SCAN), offered_qos_profiles=RELIABLE + BEST_EFFORT)
+    for i in range(n):
+        t = 1_000_000_000 + i * 10_000_000
+        w.write(a, t, t, string_cdr(f"msg {i}"))
+        w.write(b, t + 1, t, scan_cdr(t))
+    if close:
+        w.close()
+    return w
+
+
+def test_bag_layout_and_metadata_yaml(tmp_path: Path) -> None:
+    bag = tmp_path / "run1"
+    write_bag(bag)
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "run1_0.mcap"]
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["version"] == 9
+    assert info["storage_identifier"] == "mcap"
+    assert info["ros_distro"] == "jazzy"
+    assert info["relative_file_paths"] == ["run1_0.mcap"]
+    assert info["message_count"] == 400
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 1_000_000_000
+    assert info["duration"]["nanoseconds"] == 199 * 10_000_000 + 1
+    assert info["compression_format"] == "" and info["compression_mode"] == ""
+    assert info["custom_data"] == {"test": "yes"}
+    assert info["files"] == [{"path": "run1_0.mcap", "starting_time": {"nanoseconds_since_epoch": 1_000_000_000},
+                              "duration": {"nanoseconds": 199 * 10_000_000 + 1}, "message_count": 400}]
+    topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
+    beh = topics["/robot_0/behavior"]
+    assert beh["message_count"] == 200
+    tm = beh["topic_metadata"]
+    assert tm["type"] == STRING and tm["serialization_format"] == "cdr"
+    assert tm["type_description_hash"] == TS.hash_rihs01(STRING)
+    (q,) = tm["offered_qos_profiles"]  # v9: a YAML list of named policies, not a string
+    assert q["reliability"] == "reliable" and q["durability"] == "transient_local"
+    assert q["deadline"] == {"sec": 9223372036, "nsec": 854775807}
+    assert list(q) == ["history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+                       "liveliness_lease_duration", "avoid_ros_namespace_conventions"]
+    assert len(topics["/robot_0/ir"]["topic_metadata"]["offered_qos_profiles"]) == 2
+    assert "&id" not in (bag / "metadata.yaml").read_text()  # no YAML anchors
+
+
+def test_mcap_structure_with_the_mcap_library(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader
+
+    bag = tmp_path / "b"
+    write_bag(bag, chunk_size=2048)
+    f = bag / "b_0.mcap"
+    with open(f, "rb") as fh:
+        r = make_reader(fh)
+        assert r.get_header().profile == "ros2"
+        s = r.get_summary()
+        assert s.statistics.message_count == 400
+        assert s.statistics.channel_count == 2 and s.statistics.schema_count == 2
+        assert s.statistics.metadata_count == 1
+        assert s.statistics.chunk_count == len(s.chunk_indexes) > 5  # small chunks
+        assert sorted(s.statistics.channel_message_counts.values()) == [200, 200]
+        assert all(ci.message_index_offsets for ci in s.chunk_indexes)
+        schemas = {sc.name: sc for sc in s.schemas.values()}
+        assert schemas[SCAN].encoding == "ros2msg"
+        text = schemas[SCAN].data.decode()
+        assert "MSG: std_msgs/Header" in text and "MSG: builtin_interfaces/Time" in text
+        chans = {c.topic: c for c in s.channels.values()}
+        assert all(c.message_encoding == "cdr" for c in chans.values())
+        meta = chans["/robot_0/behavior"].metadata
+        assert set(meta) == {"offered_qos_profiles", "topic_type_hash"}
+        assert yaml.safe_load(meta["offered_qos_profiles"])[0]["durability"] == "transient_local"
+        assert [m.name for m in s.metadata_indexes] == ["rosbag2"]
+        (rosbag2_md,) = list(r.iter_metadata())
+        inner = yaml.safe_load(rosbag2_md.metadata["serialized_metadata"])
+        assert inner["version"] == 9 and inner["message_count"] == 400 and inner["ros_distro"] == "jazzy"
+        times = [m.log_time for _, _, m in r.iter_messages(log_time_order=True)]
+        assert times == sorted(times) and len(times) == 400
+    # Chunk CRCs (and everything else) validate in a linear read; the summary CRC matches.
+    recs = list(StreamReader(open(f, "rb"), validate_crcs=True).records)  # noqa: SIM115
+    assert sum(type(x).__name__ == "Message" for x in recs) == 400
+    data = f.read_bytes()
+    (summary_start,) = struct.unpack_from("<Q", data, len(data) - 8 - 4 - 8 - 8)
+    (crc,) = struct.unpack_from("<I", data, len(data) - 8 - 4)
+    assert crc == zlib.crc32(data[summary_start:len(data) - 8 - 4])
+
+
+def test_rosbags_reads_and_deserializes(tmp_path: Path) -> None:
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "b"
+    write_bag(bag)
+    with Reader(bag) as r:
+        conns = {c.topic: c for c in r.connections}
+        assert conns["/robot_0/ir"].msgtype == SCAN and conns["/robot_0/ir"].msgcount == 200
+        assert conns["/robot_0/behavior"].ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"
+    with AnyReader([bag]) as ar:
+        got = [(c.topic, t, ar.deserialize(raw, c.msgtype)) for c, t, raw in ar.messages()]
+    assert len(got) == 400
+    scans = [m for topic, _, m in got if topic == "/robot_0/ir"]
+    assert scans[5].header.stamp.nanosec == 50_000_000 and list(scans[5].ranges) == pytest.approx([0.1, 0.2])
+    texts = [m.data for topic, _, m in got if topic == "/robot_0/behavior"]
+    assert texts == [f"msg {i}" for i in range(200)]
+
+
+def test_time_based_chunks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = [100.0]
+    monkeypatch.setattr("nerd_herd_ros.bag.writer.time.monotonic", lambda: clock[0])
+    w = BagWriter(tmp_path / "b", chunk_size=1 << 30, chunk_interval=1.0)
+    cid = w.add_topic("/x", STRING, definition(STRING))
+    for i in range(30):
+        w.write(cid, i, i, string_cdr("x"))
+        clock[0] += 0.1
+    assert len(w._chunk_indexes) == 2  # by age, not size
+    clock[0] += 5
+    assert w.flush_due() and len(w._chunk_indexes) == 3
+    w.close()
+    assert reader.summarize(tmp_path / "b").message_count == 30
+
+
+def _crash_copy(w: BagWriter, dst: Path) -> Path:
+    """What a SIGKILL leaves: the file as written so far, no summary, no metadata.yaml."""
+    dst.mkdir()
+    shutil.copy(w.path, dst / w.path.name)
+    return dst / w.path.name
+
+
+def test_truncated_file_scan_and_recover(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Reader
+
+    w = write_bag(tmp_path / "live", n=500, chunk_size=8192, close=False)
+    on_disk = w.message_count  # messages in completed (flushed) chunks
+    assert 0 < on_disk < 1000
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    w.close()
+    s = reader.summarize(crashed.parent)
+    assert not s.complete and s.message_count == on_disk and any("truncated" in n for n in s.notes)
+    meta, res = reader.recover(crashed.parent, tmp_path / "fixed")
+    assert res.truncated and meta.message_count == on_disk
+    with Reader(tmp_path / "fixed") as r:
+        assert r.message_count == on_disk
+        assert {c.topic for c in r.connections} == {"/robot_0/behavior", "/robot_0/ir"}
+    # Cut in the middle of a chunk: its complete messages are still recovered.
+    data = (tmp_path / "live" / "live_0.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2 + 1234])
+    res = reader.ScanResult()
+    n = sum(1 for _ in reader.scan(cut, res))
+    assert res.truncated and 0 < n == res.messages
+    meta, _ = reader.recover(cut, tmp_path / "fixed2")
+    assert meta.message_count == n
+    assert reader.summarize(tmp_path / "fixed2").complete
+
+
+def test_mcap_stream_reader_reads_a_truncated_file(tmp_path: Path) -> None:
+    from mcap.exceptions import EndOfFile
+    from mcap.stream_reader import StreamReader
+
+    w = write_bag(tmp_path / "live", n=300, chunk_size=4096, close=False)
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    count = 0
+    with pytest.raises(EndOfFile):  # noqa: PT012 -- the reader runs out mid-file, after the last complete chunk
+        for rec in StreamReader(open(crashed, "rb")).records:  # noqa: SIM115
+            count += type(rec).__name__ == "Message"
+    assert count == w.message_count
+    w.close()
+
+
+def test_unwritable_path_is_a_clear_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(BagError) as e:
+        BagWriter(blocker / "bag")
+    assert str(blocker / "bag") in str(e.value) and e.value.errno == errno.ENOTDIR
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("")
+    with pytest.raises(BagError, match="not empty"):
+        BagWriter(tmp_path / "full")
+
+
+def test_full_disk_is_a_clear_error_and_leaves_a_recoverable_file(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    w = BagWriter(tmp_path / "b", chunk_size=2048)
+    cid = w.add_topic("/x", STRING, definition(STRING))
+    for i in range(100):
+        w.write(cid, i, i, string_cdr(f"{i}"))
+    good = w.message_count
+    assert good > 0
+
+    real_file = w._file
+
+    class Full:
+        def write(self, data: bytes) -> int:
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def __getattr__(self, name: str):
+            return getattr(real_file, name)
+
+    monkeypatch.setattr(w, "_file", Full())  # the disk fills up: every write raises ENOSPC
+    with pytest.raises(BagError) as e:
+        for i in range(100):
+            w.write(cid, 1000 + i, 1000 + i, string_cdr(f"{i}"))
+    assert e.value.errno == errno.ENOSPC
+    assert str(w.path) in str(e.value) and "No space left" in str(e.value)
+    with pytest.raises(BagError):  # dead after the error
+        w.write(cid, 5000, 5000, b"\x00\x01\x00\x00")
+    assert w.close() is None
+    assert not (tmp_path / "b" / "metadata.yaml").exists()
+    assert reader.summarize(tmp_path / "b").message_count == good
+
+
+def test_info_command_without_ros(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros.commands import info
+
+    bag = tmp_path / "b"
+    write_bag(bag)
+    import argparse
+
+    for target in (bag, bag / "b_0.mcap"):
+        assert info.run(argparse.Namespace(bag=str(target), recover=None, json=False)) == 0
+        out = capsys.readouterr().out
+        assert "Duration:          1.990 s" in out and "Messages:          400" in out
+        assert "/robot_0/ir" in out and SCAN in out and "100.50 Hz" in out
+    assert info.run(argparse.Namespace(bag=str(tmp_path / "nothing"), recover=None, json=False)) == 1
+    assert "nothing" in capsys.readouterr().err
+    w = write_bag(tmp_path / "live", n=300, chunk_size=4096, close=False)
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    on_disk = reader.summarize(crashed.parent).message_count
+    w.close()
+    assert info.run(argparse.Namespace(bag=str(crashed.parent), recover="", json=False)) == 0
+    out = capsys.readouterr().out
+    assert f"recovered {on_disk} messages on 2 topics" in out and "truncated" in out
+    assert (tmp_path / "crashed_recovered" / "metadata.yaml").is_file()
+    import json
+
+    assert info.run(argparse.Namespace(bag=str(tmp_path / "crashed_recovered"), recover=None, json=True)) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["complete"] and data["message_count"] == on_disk
+
+
+def test_qos_round_trip_and_old_versions() -> None:
+    q = md.qos_profile(history="keep_last", depth=10, reliability="best_effort", durability="volatile",
+                       deadline_ns=1_500_000_000)
+    assert md.load_qos(md.dump_qos([q])) == [q]
+    assert q["deadline"] == {"sec": 1, "nsec": 500_000_000}
+    # Pre-v9 bags stored the rmw enum values.
+    old = "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 1\n  liveliness: 1\n"
+    (p,) = md.load_qos(old)
+    assert (p["history"], p["reliability"], p["durability"], p["liveliness"]) == \
+        ("keep_last", "best_effort", "transient_local", "automatic")
+    with pytest.raises(ValueError, match="reliability"):
+        md.qos_profile(reliability="sometimes")
+
+
+def test_message_definition_concatenation(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    share = tmp_path / "share"
+    (share / "pkg_a" / "msg").mkdir(parents=True)
+    (share / "pkg_b" / "msg").mkdir(parents=True)
+    (share / "pkg_a" / "msg" / "Outer.msg").write_text(
+        "# comment mentioning pkg_b/Nope\nuint8 KIND=1\npkg_b/Leaf[] leaves\nInner inner  # same package\n"
+        "string<=8 name\nint32[3] xs\n")
+    (share / "pkg_a" / "msg" / "Inner.msg").write_text("pkg_b/Leaf leaf\nfloat64 v\n")
+    (share / "pkg_b" / "msg" / "Leaf.msg").write_text("bool on\n")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
+    msgdefs.interface_file.cache_clear()
+    msgdefs._msg_text.cache_clear()
+    try:
+        text = msgdefs.message_definition("pkg_a/msg/Outer")
+    finally:
+        msgdefs.interface_file.cache_clear()
+        msgdefs._msg_text.cache_clear()
+    bar = "=" * 80
+    assert text == ((share / "pkg_a/msg/Outer.msg").read_text()
+                    + f"\n{bar}\nMSG: pkg_a/Inner\n" + "pkg_b/Leaf leaf\nfloat64 v\n"
+                    + f"\n{bar}\nMSG: pkg_b/Leaf\n" + "bool on\n")
+    assert msgdefs.normalise_type("pkg_a/Outer") == "pkg_a/msg/Outer"
+    with pytest.raises(msgdefs.DefinitionNotFound):
+        msgdefs.message_definition("pkg_a/msg/Missing")
+
+
+def test_installed_definitions_when_available() -> None:
+    if msgdefs.interface_file(SCAN) is None:
+        pytest.skip("sensor_msgs .msg files not installed")
+    text = msgdefs.message_definition(SCAN)
+    assert text.count("MSG: std_msgs/Header") == 1 and text.count("MSG: builtin_interfaces/Time") == 1
+    # rosbags parses our text into the same fields as its own definition.
+    from rosbags.typesys import get_types_from_msg
+
+    types = get_types_from_msg(text, SCAN)
+    assert [f[0] for f in types[SCAN][1]] == [f[0] for f in TS.fielddefs[SCAN][1]]
+    assert msgdefs.type_description_hash(SCAN).startswith("RIHS01_")
+    assert msgdefs.type_description_hash(SCAN) == TS.hash_rihs01(SCAN)
