@@ -230,6 +230,9 @@ class Fleet:
                                              parameter_overrides=_overrides(learner_parameters(ff, i, self.table_dir))))
             for node in nodes:
                 executor.add_node(node)
+            if self.recorder is not None:
+                # Subscribe to the nodes' topics now, before the first tick is published.
+                self.recorder.discover()
             start = time.monotonic()
             last_bar = 0.0
             try:
