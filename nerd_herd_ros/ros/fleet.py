@@ -144,7 +144,7 @@ def learner_parameters(ff: FleetFile, i: int, table_dir: str) -> dict[str, Any]:
 
     out = flatten(build(LearnerParams, ff.learner))
     out.update({"strategy": ff.fleet.learning_strategy, "robot_id": i, "seed": ff.fleet.seed, "use_sim_time": True,
-                "table_file": str(Path(table_dir) / f"robot_{i}_learner.json"), "start_fresh": True})
+                "table_file": str(Path(table_dir) / f"robot_{i}_learner.json"), "start_fresh": False})
     return out
 
 
