@@ -74,17 +74,31 @@ TOPICS: tuple[Topic, ...] = (
           "true = energise the fork magnet / close the gripper."),
     Topic(BEHAVIOR, "std_msgs/msg/String", "controller->tools", LATCHED_QOS, "on change", "-",
           "The active behavior of the robot's controller."),
-    Topic(CONDITIONS, "std_msgs/msg/UInt8MultiArray", "controller->learner", COMMAND_QOS, "on change", "-",
-          "The condition predicates (labelled), e.g. near_intruder, have_puck, at_home, night_time."),
+    Topic(CONDITIONS, "std_msgs/msg/UInt8MultiArray", "controller->learner", COMMAND_QOS,
+          "on change (every control tick is fine)", "-",
+          "The learning conditions of thesis section 8.2, 4 elements 0/1 in the order near_intruder, have_puck, "
+          "at_home, night_time; layout.dim[0].label = those names joined by commas (size 4, stride 4). Read as "
+          "bits, most significant first, they are the condition index 0..15 = the row of Tables 8.1/8.2/8.4 "
+          "(nerd_herd_ros/ros/learning_convert.py)."),
     Topic(EVENTS, "std_msgs/msg/String", "controller->learner", COMMAND_QOS, "on event", "-",
-          "Reinforcement events: grasped_puck, dropped_puck_at_home, dropped_puck_away, woke_up_at_home, "
-          "woke_up_away."),
-    Topic(PROGRESS, "std_msgs/msg/Float32MultiArray", "controller->learner", COMMAND_QOS, "sensors.rate", "arena",
-          "What the progress estimators need: [distance to home, distance to nearest intruder] (m, inf = none)."),
-    Topic(SELECTED_BEHAVIOR, "std_msgs/msg/String", "learner->controller", LATCHED_QOS, "on change", "-",
-          "The behavior the learner selects for the current condition."),
+          "Learning events: grasped_puck, dropped_puck_at_home, dropped_puck_away, woke_up_at_home, woke_up_away, "
+          "fell_asleep. Publish an event with the conditions message of the predicate change it causes; the "
+          "learner pairs the two if they arrive within its event_window (0.1 s) in either order, so the "
+          "reinforcement goes to the condition-behavior pair that was running."),
+    Topic(PROGRESS, "std_msgs/msg/Float32MultiArray", "controller->learner", COMMAND_QOS, "sensors.rate", "-",
+          "What the progress estimators need: [home_distance, intruder_distance] (m; inf = none or unknown, NaN "
+          "and negative values are dropped as malformed); layout.dim[0].label = 'home_distance,intruder_distance'. "
+          "Values older than the learner's progress_timeout (2 s) count as unknown."),
+    Topic(SELECTED_BEHAVIOR, "std_msgs/msg/String", "learner->controller", LATCHED_QOS,
+          "on every (re)selection and every behavior_period (1 s)", "-",
+          "The behavior the learner selects for the current condition: safe_wandering, homing, dispersion or "
+          "resting. A repeated name just means keep running it."),
     Topic(LEARNER_TABLE, "std_msgs/msg/Float32MultiArray", "learner->tools", LATCHED_QOS,
-          "twice per sim-minute and on change", "-", "A(c, b): 16 conditions x 4 behaviors, labelled layout."),
+          "on change and every publish_period (10 s, at most 30 s)", "-",
+          "A(c, b) (Q(c, b) for q_learning), row-major 16 x 4: layout.dim[0] label "
+          "'condition:near_intruder,have_puck,at_home,night_time' size 16 stride 64, dim[1] label "
+          "'behavior:safe_wandering,homing,dispersion,resting' size 4 stride 4, data_offset 0; row k = condition "
+          "index k (bits as in conditions)."),
     Topic(CLOCK, "rosgraph_msgs/msg/Clock", "sim->all", "reliable, depth 1", "every tick", "-",
           "Simulation time (use_sim_time)", per_robot=False),
     Topic(GT_POSES, "geometry_msgs/msg/PoseArray", "sim->tools", "reliable, depth 10", "ground_truth_rate", "arena",
