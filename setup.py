@@ -57,6 +57,7 @@ setup(
             "sim_node = sim_node.node:main",
             "behavior_node = behavior_node.node:main",
             "learner_node = learner_node.node:main",
+            "adapter_node = adapter_node.node:main",
             "nerd_herd = nerd_herd_ros.cli:main",
         ],
     },

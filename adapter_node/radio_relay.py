@@ -1,0 +1,135 @@
+"""radio_relay: the robots' radio emulated over the network, with range-limited forwarding.
+
+Real robots without the thesis's radio transceivers can still recognise kin
+if something delivers every robot's broadcasts to the others.  This node is
+the simplest such bridge, run once anywhere on the fleet's DDS domain (e.g. on
+a base station over Wi-Fi): for robots ``robot_0 .. robot_<n-1>`` it
+subscribes each ``radio/tx`` (one 9-byte packet, see
+:mod:`nerd_herd_ros.radio`) and ``position`` (the arena-frame estimate the
+adapter or any localisation publishes) and republishes every packet on the
+``radio/rx`` of every *other* robot within ``range`` metres of the sender
+(both positions known; ``range: 0`` forwards to everyone regardless).  Packets
+of the wrong length are dropped and counted; packets are forwarded as they
+are (the receivers check magic and CRC themselves, as with a real radio).
+
+Start it with ``ros2 run nerd_herd_ros adapter_node --radio-relay --ros-args
+-p robots:=5 -p range:=3.0`` (or ``python -m adapter_node.radio_relay``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from functools import partial
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import remove_ros_args
+from std_msgs.msg import UInt8MultiArray
+
+from nerd_herd_ros import topics
+from nerd_herd_ros.params import ConfigError
+from nerd_herd_ros.radio import PACKET_LEN
+from nerd_herd_ros.ros import convert
+from nerd_herd_ros.ros.params import declare_value
+
+QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+
+PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
+    "robots": (5, "Number of robots: namespaces robot_0 .. robot_<n-1>.", 1, 10000),
+    "range": (3.0, "Radio range, m: packets reach only robots this close to the sender; 0 = everyone.", 0.0, 1e6),
+}
+
+
+class RadioRelay(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("radio_relay", **kwargs)
+        values = {}
+        for name, (default, description, low, high) in PARAMETERS.items():
+            try:
+                values[name] = declare_value(self, name, default, description, low=low, high=high)
+            except Exception as exc:  # rclpy raises several exception types for bad overrides
+                raise ConfigError(f"{name}: {exc}") from exc
+        self.n = int(values["robots"])
+        self.range = float(values["range"])
+        self.xy = np.full((self.n, 2), np.nan)
+        self.pub_rx = [self.create_publisher(UInt8MultiArray, topics.robot_topic(i, topics.RADIO_RX), QOS)
+                       for i in range(self.n)]
+        for i in range(self.n):
+            self.create_subscription(UInt8MultiArray, topics.robot_topic(i, topics.RADIO_TX), partial(self._on_tx, i),
+                                     QOS)
+            self.create_subscription(PoseWithCovarianceStamped, topics.robot_topic(i, topics.POSITION),
+                                     partial(self._on_pose, i), qos_profile_sensor_data)
+        self.forwarded = 0
+        self.out_of_range = 0
+        self.rejected = 0
+        self.get_logger().info(f"relaying radio/tx -> radio/rx for {self.n} robots, range "
+                               f"{self.range if self.range > 0 else 'unlimited'} m")
+
+    def _on_pose(self, i: int, msg: PoseWithCovarianceStamped) -> None:
+        p = msg.pose.pose.position
+        if math.isfinite(p.x) and math.isfinite(p.y):
+            self.xy[i] = (p.x, p.y)
+
+    def receivers(self, sender: int) -> np.ndarray:
+        """Robots that hear ``sender`` now."""
+        others = np.arange(self.n) != sender
+        if self.range <= 0:
+            return np.flatnonzero(others)
+        d = np.linalg.norm(self.xy - self.xy[sender], axis=1)  # nan where a position is unknown
+        with np.errstate(invalid="ignore"):
+            return np.flatnonzero(others & (d <= self.range))
+
+    def _on_tx(self, i: int, msg: UInt8MultiArray) -> None:
+        data = bytes(msg.data)
+        if len(data) != PACKET_LEN:
+            self.rejected += 1
+            self.get_logger().warning(f"robot_{i}: radio/tx of {len(data)} bytes dropped (expected {PACKET_LEN}); "
+                                      f"{self.rejected} dropped so far", throttle_duration_sec=5.0)
+            return
+        to = self.receivers(i)
+        self.out_of_range += self.n - 1 - len(to)
+        for j in to:
+            self.pub_rx[j].publish(convert.bytes_msg(data))
+        self.forwarded += len(to)
+
+    def summary(self) -> str:
+        return (f"radio_relay: {self.forwarded} copies forwarded, {self.out_of_range} not delivered (out of range "
+                f"or position unknown), {self.rejected} malformed packets dropped")
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = sys.argv if args is None else args
+    argparse.ArgumentParser(
+        prog="adapter_node --radio-relay",
+        description="Forward every robot's radio/tx packet to the radio/rx of the other robots within range.",
+        epilog="ROS parameters:\n" + "\n".join(f"  {k} (default {v[0]!r}): {v[1]}" for k, v in PARAMETERS.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    ).parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node: RadioRelay | None = None
+    code = 0
+    try:
+        node = RadioRelay()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"radio_relay: invalid configuration: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            print(node.summary())
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
