@@ -33,8 +33,11 @@ def test_launch_file_parses_and_names_the_nodes_and_params_file() -> None:
 
 
 def _load():
-    pytest.importorskip("launch")
+    # launch_ros first: this repository's launch/ folder alone imports as an empty namespace package "launch".
     pytest.importorskip("launch_ros")
+    launch = pytest.importorskip("launch")
+    if not hasattr(launch, "LaunchDescription"):
+        pytest.skip("ROS launch is not installed (only this repository's launch/ folder is importable)")
     spec = importlib.util.spec_from_file_location("nerd_herd_fleet_launch", LAUNCH_FILE)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
