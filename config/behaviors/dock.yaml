@@ -2,8 +2,9 @@
 name: dock
 description: >
   If the ground cannot be sensed (a down-pointing IR over the edge), stop;
-  otherwise safe-wander (avoid robots and obstacles, else go forward).
-  Avoiding drops takes precedence over wandering.
+  if another robot or an obstacle is near, avoid; if all is clear, go forward
+  (no random turns: Algorithm 5.2 only goes forward).  Avoiding drops takes
+  precedence over the rest.
 root: dock
 nodes:
   dock:
@@ -11,4 +12,7 @@ nodes:
       conditions: ["ground-lost?"]
       table:
         - [1, avoid_drops]
-        - [0, safe_wandering]
+        - [0, go_forward]
+  go_forward:
+    behavior: safe_wandering
+    params: {wander: {max_turn: 0.0}}

@@ -16,7 +16,7 @@ nodes:
       - {node: homing, weight: $flock.w_home}
   flock_aggregation:
     behavior: aggregation
-    params: {aggregate: {delta: $flock.delta_aggregate, sense_range: $flock.delta_flock}}
+    params: {aggregate: {delta: $flock.delta_aggregate, sense_range: $flock.delta_flock, stop_when: centroid}}
   flock_dispersion:
     behavior: dispersion
     params: {disperse: {delta: $flock.delta_disperse}}

@@ -12,8 +12,9 @@ exactly when the rule wants to use it.
 * ``potential``: toward the resultant of attractive vectors whose magnitude
   is proportional to each robot's distance.
 
-With ``stop`` the output is a zero vector (an opinion: stand still) while the
-nearest robot is within δ_aggregate; without it the robot keeps closing in.
+Where the robot stops closing in (``stop_when``: the nearest robot within
+δ_aggregate as in Algorithm 4.7, or the centroid within δ_aggregate, or
+never) the output is a zero vector: an opinion, stand still.
 A robot that knows no other robot has no opinion.
 """
 
@@ -46,8 +47,14 @@ class Aggregation(Behavior):
         else:
             mask = neighborhood(nb, p.sense_range)
             direction = np.where(mask[:, :, None], np.nan_to_num(nb.rel), 0.0).sum(axis=1)
-        far = dist[:, 0] > p.delta
-        go = known & (far | (not p.stop))
+        if p.stop_when == "nearest":
+            far = dist[:, 0] > p.delta
+        elif p.stop_when == "centroid":
+            c, _ = local_centroid(nb, p.sense_range)
+            far = np.hypot(c[:, 0] - ctx.xy[:, 0], c[:, 1] - ctx.xy[:, 1]) > p.delta
+        else:
+            far = np.ones(ctx.n, dtype=bool)
+        go = known & far
         vec = toward(np.where(go[:, None], np.nan_to_num(direction), 0.0), p.speed)
         if p.hierarchical:
             vec = np.where(must_wait(ctx, p.hierarchy_radius)[:, None], 0.0, vec)

@@ -15,6 +15,7 @@ night-time?          the circadian clock says night
 ground-lost?         a down-pointing IR does not see the floor (Algorithm 5.2)
 obstacle-near?       IR within ``avoid.ir_threshold``, or a bump / fork-tip contact
 position-known?      an accepted position fix within ``position.timeout``
+alone?               no other robot is known (nothing fresh heard on the radio)
 ===================  ==========================================================
 """
 
@@ -41,6 +42,7 @@ CONDITIONS: tuple[str, ...] = (
     "ground-lost?",
     "obstacle-near?",
     "position-known?",
+    "alone?",
 )
 
 
@@ -90,6 +92,7 @@ def evaluate(state: RobotState, params: BehaviorParams) -> dict[str, np.ndarray]
         "ground-lost?": ~sensors.ground.all(axis=1),
         "obstacle-near?": left | right,
         "position-known?": known.copy(),
+        "alone?": ~nb.known.any(axis=1),
     }
 
 

@@ -1,7 +1,9 @@
 """Following (section 4.4.2): Algorithm 4.4 (IR tropotaxis) and the steer-to-leader law.
 
 * ``ir``: if something is within d_follow of the forward IRs, turn toward the
-  side that sees it (both sides: straight on).  This models tropotaxis on
+  side that sees it (both sides: straight on), slowing down as the IR range
+  closes to ``gap`` (Algorithm 4.4 gives no speed; a follower faster than its
+  leader must not run into it).  This models tropotaxis on
   the binary state of the two IRs; like the thesis's robots it cannot tell a
   leader from a wall, so compounds gate it with the radio condition
   behind-kin?.
@@ -43,7 +45,12 @@ class Following(Behavior):
         right = ir[:, 1] < f.delta_follow_ir
         sees = left | right
         turn = np.where(left & ~right, f.turn, np.where(right & ~left, -f.turn, 0.0))
-        ir_vec = heading_vector(ctx.heading, f.speed, turn)
+        speed = np.full(ctx.n, f.speed)
+        if f.gap > 0 and f.delta_follow_ir > f.gap:
+            r = np.min(np.where(np.isfinite(ir), ir, f.delta_follow_ir), axis=1)
+            crawl = 1.5 * self.params.motion.min_speed / max(f.speed, 1e-9)
+            speed = f.speed * np.clip((r - f.gap) / (f.delta_follow_ir - f.gap), crawl, 1.0)
+        ir_vec = heading_vector(ctx.heading, speed, turn)
         if f.variant == "ir":
             return Motion.vector(ir_vec, sees, self.source)
         idx, rel = leader(ctx.nb, ctx.heading, ctx.state.holding, f.delta_follow, f.leader_angle)

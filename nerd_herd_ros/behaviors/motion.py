@@ -70,7 +70,7 @@ class Motion:
         """A vector output, zero where not active."""
         m = cls.idle(vec.shape[0], source)
         m.active = np.asarray(active, dtype=bool).copy()
-        m.vec = np.where(m.active[:, None], np.nan_to_num(vec), 0.0)
+        m.vec = np.where(m.active[:, None] & np.isfinite(vec), vec, 0.0)
         return m
 
     @property
@@ -90,6 +90,8 @@ class Motion:
 
     def replace(self, rows: np.ndarray, other: Motion, keep_grip: bool = False, keep_hold: bool = False) -> None:
         """Take ``other``'s rows where ``rows`` (bool mask)."""
+        if not rows.any():
+            return
         r1 = rows[:, None]
         self.vec = np.where(r1, other.vec, self.vec)
         for name in ("active", "direct", "v", "w", "source"):
@@ -135,7 +137,8 @@ def to_command(vec: np.ndarray, heading: np.ndarray, params: MotionParams) -> tu
     vector's length scaled by ``cos(error)``; errors beyond ``reverse_angle``
     are turned in place.  Vectors shorter than ``min_speed`` stop the robot.
     """
-    vec = np.nan_to_num(np.asarray(vec, dtype=float))
+    vec = np.asarray(vec, dtype=float)
+    vec = np.where(np.isfinite(vec), vec, 0.0)
     speed = np.hypot(vec[:, 0], vec[:, 1])
     err = wrap(np.arctan2(vec[:, 1], vec[:, 0]) - heading)
     moving = speed >= params.min_speed

@@ -17,7 +17,7 @@ Rows whose own position is unknown have empty neighbourhoods.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,6 +54,7 @@ class Neighbors:
     rel: np.ndarray
     dist: np.ndarray
     age: np.ndarray
+    _bearing: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False)
 
     @classmethod
     def from_table(cls, table: NeighborTable, t: float, own_xy: np.ndarray, own_known: np.ndarray) -> Neighbors:
@@ -105,7 +106,11 @@ class Neighbors:
 
     def bearing(self, heading: np.ndarray) -> np.ndarray:
         """``(n, k)`` bearing of each neighbour from the row's heading, rad (``nan`` where unknown)."""
-        return wrap(np.arctan2(self.rel[..., 1], self.rel[..., 0]) - heading[:, None])
+        if self._bearing is not None and np.array_equal(self._bearing[0], heading):
+            return self._bearing[1]
+        b = wrap(np.arctan2(self.rel[..., 1], self.rel[..., 0]) - heading[:, None])
+        self._bearing = (heading.copy(), b)
+        return b
 
 
 def neighborhood(nb: Neighbors, delta: float | np.ndarray, among: np.ndarray | None = None) -> np.ndarray:

@@ -262,6 +262,13 @@ class FollowParams:
                         low=0.0, high=math.pi)
     speed: float = param(0.12, "Following speed v_0, m/s (above the wandering speed, to keep up).", low=0.0,
                          high=5.0)
+    gap: float = param(
+        0.21,
+        "IR following slows down linearly from v_0 at delta_follow_ir to a crawl at this IR range, m, so a "
+        "faster follower keeps the leader in IR range instead of running into it (just beyond "
+        "avoid.ir_threshold, where avoidance would turn it away); 0 disables.",
+        low=0.0, high=10.0,
+    )
 
 
 @dataclass
@@ -305,8 +312,12 @@ class AggregateParams:
         "potential: the resultant of attractive vectors proportional to distance.",
         choices=("centroid", "two_nearest", "potential"),
     )
-    stop: bool = param(
-        True, "Algorithm 4.7's 'otherwise, stop' when the nearest robot is within δ_aggregate (false: keep going)."
+    stop_when: str = param(
+        "nearest",
+        "When the robot stops closing in: nearest (Algorithm 4.7: the nearest robot is within δ_aggregate), "
+        "centroid (the centroid aggregated toward is within δ_aggregate; used by flocking, where every robot "
+        "has a near neighbour but the group must still hold together), or never.",
+        choices=("nearest", "centroid", "never"),
     )
     speed: float = param(0.10, "Aggregation speed v_0, m/s.", low=0.0, high=5.0)
     hierarchical: bool = param(
@@ -320,6 +331,18 @@ class HomingParams:
     """Homing (Algorithm 4.8): greedy pursuit of p_home."""
 
     speed: float = param(0.12, "Homing speed v_0, m/s.", low=0.0, high=5.0)
+    settle_speed: float = param(
+        0.05,
+        "At home, creep on toward p_home at this speed until blocked or arrived, m/s; 0: stop as soon as at "
+        "home (Algorithm 4.8 literally).  Robots that stop at the edge of a small home region keep later ones "
+        "out (the interference of Figure 4-11); settling in leaves room.",
+        low=0.0, high=5.0,
+    )
+    arrive_radius: float = param(0.25, "At home and this close to p_home, stop, m.", low=0.0, high=_BIG)
+    block_range: float = param(
+        0.28, "At home, an IR reading closer than this (or a contact) stops the robot, m from the fork tip.",
+        low=0.0, high=10.0,
+    )
 
 
 @dataclass
@@ -330,13 +353,19 @@ class FlockParams:
         1.6, "δ_flock: robots stay within this of each other (specification, section 5.1.1); also the "
         "neighbourhood whose centroid flocking aggregates toward, m.", low=0.0, high=_BIG,
     )
-    delta_aggregate: float = param(0.7, "δ_aggregate inside flocking, m.", low=0.0, high=_BIG)
+    delta_aggregate: float = param(
+        0.45,
+        "δ_aggregate inside flocking: a robot farther than this from the centroid of its flock neighbours "
+        "closes in, m (every robot of a flock has a near neighbour, so Algorithm 4.7's nearest-robot rule would "
+        "never pull the group together).",
+        low=0.0, high=_BIG,
+    )
     delta_disperse: float = param(
-        0.55, "δ_disperse inside flocking, m (> δ_avoid, <= δ_aggregate).", low=0.0, high=_BIG
+        0.6, "δ_disperse inside flocking: robots closer than this push apart, m (> δ_avoid).", low=0.0, high=_BIG
     )
     w_wander: float = param(0.6, "Weight of safe-wandering in the flocking sum.", low=0.0, high=100.0)
-    w_aggregate: float = param(1.0, "Weight of aggregation in the flocking sum.", low=0.0, high=100.0)
-    w_disperse: float = param(0.8, "Weight of dispersion in the flocking sum.", low=0.0, high=100.0)
+    w_aggregate: float = param(0.7, "Weight of aggregation in the flocking sum.", low=0.0, high=100.0)
+    w_disperse: float = param(1.0, "Weight of dispersion in the flocking sum.", low=0.0, high=100.0)
     w_home: float = param(0.7, "Weight of homing in the flocking sum (gives the flock its direction).", low=0.0,
                           high=100.0)
 

@@ -9,8 +9,8 @@
   turns it backs up and turns; an obstacle on both sides stops it to wait,
   and if the obstacle persists for ``wait_time`` it backs up turning
   randomly.  These are timed motor programs (direct commands).
-* :class:`Wander` is Alg 4.3's default: move forward, changing heading by a
-  random angle every ``d_forward`` metres.
+* :class:`Wander` is Alg 4.3's default: move forward, turning by a random
+  angle every ``d_forward`` metres.
 * :class:`SafeWandering` (Alg 4.3) puts them in order of precedence:
   IR/contact avoidance (the imminent obstacle), then agent avoidance, then
   wandering.  The thesis lists the agent rule first; we let the IR rule win
@@ -54,6 +54,8 @@ class AvoidOtherAgents(Behavior):
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         a = self.params.avoid
         nb = ctx.nb
+        if not (nb.known & (nb.dist < a.delta_avoid)).any():
+            return Motion.idle(ctx.n, self.source)
         among = nb.known & (np.abs(nb.bearing(ctx.heading)) <= a.field_of_view)
         if a.agents == "non_kin":
             among &= ~nb.kin(ctx.state.holding)
@@ -89,6 +91,11 @@ class AvoidEverythingElse(Behavior):
         a = self.params.avoid
         dt = ctx.dt
         left, right, rear = obstacle_sides(ctx.sensors, a.ir_threshold)
+        if not (left.any() or right.any()) and not (self.mode != FREE).any():
+            # Nothing sensed and no program under way: only the clear-time bookkeeping.
+            self.clear_time = np.where(rows, self.clear_time + dt, self.clear_time)
+            self.streak_count = np.where(rows & (self.clear_time > a.streak_reset), 0, self.streak_count)
+            return Motion.idle(ctx.n, self.source)
         mode, timer, sign = self.mode.copy(), self.timer.copy(), self.sign.copy()
         streak_sign, streak_count = self.streak_sign.copy(), self.streak_count.copy()
         clear_time, waited, random_w = self.clear_time.copy(), self.waited.copy(), self.random_w.copy()
@@ -154,7 +161,14 @@ class AvoidEverythingElse(Behavior):
 
 
 class Wander(Behavior):
-    """Algorithm 4.3's default rule: forward along a heading that changes randomly every d_forward metres."""
+    """Algorithm 4.3's default rule: move forward; every d_forward metres turn by a random angle.
+
+    "Forward" is egocentric (along the current heading), so in a direct
+    combination wandering adds speed, not a direction of its own; only during
+    a random turn does it pull toward the heading the turn aims at.  A turn
+    ends when the heading estimate reaches its target or after the time it
+    should take at ``motion.max_turn_rate`` plus one second.
+    """
 
     name = "wander"
     sections = ("wander",)
@@ -162,24 +176,32 @@ class Wander(Behavior):
 
     def __init__(self, n: int, params: BehaviorParams, source: int = -1) -> None:
         super().__init__(n, params, source)
-        self.goal = np.full(n, np.nan)
+        self.target = np.full(n, np.nan)
+        self.turn_time = np.zeros(n)
         self.left = np.full(n, params.wander.d_forward)
 
     def reanchor(self, rows: np.ndarray, heading: np.ndarray) -> None:
-        """Forget the wandering heading of ``rows`` (after avoiding): carry on from the current heading."""
-        self.goal = np.where(rows, heading, self.goal)
+        """Abandon the random turn of ``rows`` (after avoiding, carry on from the current heading)."""
+        self.target = np.where(rows, np.nan, self.target)
 
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         p = self.params.wander
-        goal = np.where(np.isnan(self.goal), ctx.heading, self.goal)
         left = self.left - np.abs(ctx.v_last) * ctx.dt
-        change = left <= 0
-        if change.any():
-            goal = np.where(change, goal + ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n), goal)
-            left = np.where(change, p.d_forward, left)
-        goal = wrap(goal)
-        vec = np.column_stack([p.speed * np.cos(goal), p.speed * np.sin(goal)])
-        self.goal = self.commit(rows, goal, self.goal)
+        target, turn_time = self.target.copy(), self.turn_time - ctx.dt
+        start = left <= 0
+        if start.any():
+            u = ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n)
+            target = np.where(start, wrap(ctx.heading + u), target)
+            turn_time = np.where(start, np.abs(u) / max(self.params.motion.max_turn_rate, 1e-9) + 1.0, turn_time)
+            left = np.where(start, p.d_forward, left)
+        turning = np.isfinite(target)
+        err = np.where(turning, wrap(target - ctx.heading), 0.0)
+        done = turning & ((np.abs(err) < 0.05) | (turn_time <= 0))
+        target = np.where(done, np.nan, target)
+        err = np.where(done, 0.0, err)
+        vec = heading_vector(ctx.heading, p.speed, err)
+        self.target = self.commit(rows, target, self.target)
+        self.turn_time = self.commit(rows, turn_time, self.turn_time)
         self.left = self.commit(rows, left, self.left)
         return Motion.vector(vec, np.ones(ctx.n, dtype=bool), self.source)
 
