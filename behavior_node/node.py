@@ -139,6 +139,7 @@ class BehaviorNode(Node):
             self._reject("ir", exc)
             return
         self.ir_stamp = to_seconds(msg.header.stamp)
+        self.ir_stamp_msg = msg.header.stamp  # echoed exactly in cmd_vel (a float loses ns at wall-clock times)
         self.fresh_ir = True
         self._maybe_tick()
 
@@ -197,7 +198,7 @@ class BehaviorNode(Node):
         self.pose_new = False
         cmd = self.ctrl.step(obs)
         self.ticks += 1
-        header_stamp = to_time(stamp)
+        header_stamp = self.ir_stamp_msg
         self.pub_cmd.publish(convert.twist_stamped(header_stamp, "base_link", float(cmd.v[0]), float(cmd.w[0])))
         grip = bool(cmd.grip[0])
         if grip != self._grip_sent or self.ticks % 10 == 0:
