@@ -9,7 +9,7 @@ at-home?             own position estimate inside the home region, ``home.margin
 have-puck?           the gripper holds a puck
 crowded?             at least ``crowded_count`` known robots within ``crowded_radius``
 behind-kin?          a kin robot ahead (bearing within ±``behind_kin_angle``) within ``behind_kin_range``
-sense-puck?          a loose puck between the fork prongs (jaw or throat beam broken, not holding)
+sense-puck?          a loose puck between the prongs: jaw beam broken, or throat beam without a held puck
 near-intruder?       any known robot within ``intruder_radius`` (section 8.2)
 night-time?          the circadian clock says night
 ground-lost?         a down-pointing IR does not see the floor (Algorithm 5.2)
@@ -86,7 +86,7 @@ def evaluate(state: RobotState, params: BehaviorParams) -> dict[str, np.ndarray]
         "have-puck?": holding.copy(),
         "crowded?": crowd,
         "behind-kin?": idx >= 0,
-        "sense-puck?": (sensors.beam[:, BEAM_JAW] | sensors.beam[:, BEAM_THROAT]) & ~holding,
+        "sense-puck?": sensors.beam[:, BEAM_JAW] | (sensors.beam[:, BEAM_THROAT] & ~holding),
         "near-intruder?": near,
         "night-time?": state.night.copy(),
         "ground-lost?": ~sensors.ground.all(axis=1),

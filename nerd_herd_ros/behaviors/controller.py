@@ -9,7 +9,9 @@ builds its behavior DAG for the robots and returns a controller whose
    neighbour table, clock, counters);
 2. evaluate the condition predicates;
 3. evaluate the DAG; its root output becomes (v, w) through the common
-   converter (or directly, for motor programs), and the gripper latch;
+   converter (or directly, for motor programs); the gripper closes on a puck
+   in the throat when a behavior (pickup) says so and keeps a held puck until
+   a behavior (drop) releases it;
 4. schedule the radio broadcast of position and state byte.
 
 Introspection after each step: :attr:`active_behavior` (per robot, the name
@@ -76,7 +78,6 @@ class Controller:
         n = self.n
         self._v = np.zeros(n)
         self._w = np.zeros(n)
-        self._grip = np.zeros(n, dtype=bool)
         self._was_holding = np.zeros(n, dtype=bool)
         self.active_index = np.full(n, -1, dtype=np.int64)
         self.conditions = np.zeros((n, len(cond.CONDITIONS)), dtype=bool)
@@ -115,7 +116,7 @@ class Controller:
         out = self.graph.step(ctx)
         v, w = self._command(out)
         self._v, self._w = v, w
-        self._grip = self._gripper(out)
+        grip = self._gripper(out)
         st.moving = (np.abs(v) > 1e-6) | (np.abs(w) > 1e-6)
         tx, packets = st.broadcast()
         holding = st.holding
@@ -129,7 +130,7 @@ class Controller:
         self.home_distance = cond.home_distance(st.xy, st.position_known, self.params)
         self.intruder_distance = cond.nearest_distance(st.neighbors, st.position_known)
         self.ticks += 1
-        return Command(v=v.copy(), w=w.copy(), grip=self._grip.copy(), tx=tx, tx_packets=packets)
+        return Command(v=v.copy(), w=w.copy(), grip=grip, tx=tx, tx_packets=packets)
 
     def _command(self, out: Motion) -> tuple[np.ndarray, np.ndarray]:
         m = self.params.motion
@@ -142,11 +143,12 @@ class Controller:
         return v, w
 
     def _gripper(self, out: Motion) -> np.ndarray:
-        """The gripper latch: closed by pickup, opened by drop, and opened if nothing is in the fork."""
+        """Grip: close on a puck in the throat when a behavior says so, keep a held puck unless told to release."""
         s = self.state.sensors
         assert s is not None
-        grip = np.where(out.grip == GRIP_CLOSE, True, np.where(out.grip == GRIP_RELEASE, False, self._grip))
-        return grip & (s.holding | s.beam[:, BEAM_THROAT])
+        close = (out.grip == GRIP_CLOSE) & s.beam[:, BEAM_THROAT]
+        keep = s.holding & (out.grip != GRIP_RELEASE)
+        return close | keep
 
     def introspect(self) -> dict[str, Any]:
         """A snapshot of the last tick for logging and the ROS diagnostics."""

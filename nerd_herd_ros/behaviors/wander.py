@@ -131,7 +131,7 @@ class AvoidEverythingElse(Behavior):
         turn_sign = np.where(right, 1.0, -1.0)  # obstacle on the right only: turn left (+)
         streak_count = np.where(one, np.where(streak_sign == turn_sign, streak_count + 1, 1), streak_count)
         streak_sign = np.where(one, turn_sign, streak_sign)
-        big = one & (streak_count >= a.streak)
+        big = one & (streak_count > a.streak)  # this would be one turn more than `streak` in a row
         mode = np.where(big, BACKUP, np.where(one, TURN, mode))
         timer = np.where(big, a.backup_time, np.where(one, a.turn_angle / a.turn_rate, timer))
         sign = np.where(one, turn_sign, sign)
