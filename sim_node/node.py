@@ -75,6 +75,7 @@ class SimNode(Node):
                                            "Rate of ground truth and marker messages, Hz.", low=0.01, high=100.0))
         self.cfg = read(self, SimConfig)
         self.sim = Simulator(self.cfg)
+        obs = self.sim.reset(self.cfg.seed)  # fails on an unplaceable world before any topic is created
         self.n = self.sim.n
         self.dt = self.sim.dt
         self._make_interfaces()
@@ -91,7 +92,6 @@ class SimNode(Node):
         self._status_every = max(1, int(round(1.0 / self.dt)))
         self._last_stats = (0, 0)
         self.started_wall = time.monotonic()
-        obs = self.sim.reset(self.cfg.seed)
         self.static_markers = markers.arena_markers(self.cfg, FRAME)
         self._publish(obs)
         if self.mode == "free":

@@ -53,6 +53,12 @@ def _sample(
     disc: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     x0, y0, x1, y1 = region
+    area = math.pi * disc[2] ** 2 if disc is not None else (x1 - x0) * (y1 - y0)
+    # Random sequential packing of discs jams near 55 % cover: fail at once beyond that.
+    if count * math.pi * radius**2 > 0.55 * area:
+        raise ConfigError(f"{field}: {count} footprints of radius {radius:.2f} m cannot fit {where} "
+                          f"(they would cover {100 * count * math.pi * radius**2 / max(area, 1e-12):.0f} % of it); "
+                          "use fewer, or a larger region")
     out = np.empty((count, 2))
     attempts = 0
     placed = 0
