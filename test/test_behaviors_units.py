@@ -41,7 +41,7 @@ from nerd_herd_ros.behaviors.conditions import evaluate
 from nerd_herd_ros.behaviors.motion import GRIP_CLOSE, GRIP_RELEASE
 from nerd_herd_ros.behaviors.operators import STATE_MOVING
 from nerd_herd_ros.behaviors.params import ClockParams, MotionParams
-from nerd_herd_ros.behaviors.wander import BACKUP, FREE, RANDOM, TURN, WAIT, AvoidEverythingElse, AvoidOtherAgents
+from nerd_herd_ros.behaviors.wander import BACKUP, FREE, TURN, WAIT, AvoidEverythingElse, AvoidOtherAgents
 from nerd_herd_ros.contract import Observation
 from nerd_herd_ros.params import ConfigError, build, leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN, STATE_HAS_PUCK, decode, encode
@@ -300,8 +300,13 @@ def test_avoid_everything_else_waits_then_random_backup_when_blocked_on_both_sid
         waited += 1
         t += 0.1
         out = _step_aee(aee, st, p, t, [0.1, 0.1])
-    assert aee.mode[0] == RANDOM and out.v[0] < 0
+    assert aee.mode[0] == BACKUP and out.v[0] < 0
     assert waited * 0.1 == pytest.approx(p.avoid.wait_time, abs=0.15)
+    assert p.avoid.random_turn_min <= aee.after[0] <= p.avoid.random_turn_max
+    while aee.mode[0] == BACKUP:
+        t += 0.1
+        out = _step_aee(aee, st, p, t, [0.1, 0.1])
+    assert aee.mode[0] == TURN and abs(out.w[0]) == p.avoid.turn_rate  # then the random turn
 
 
 def test_avoid_other_agents_turns_away_from_the_nearest_agent() -> None:

@@ -212,10 +212,11 @@ class AvoidParams:
         2.0, "Obstacle on both sides: stop and wait this long before turning randomly and backing up, s.",
         low=0.0, high=600.0,
     )
-    random_turn_rate: float = param(
-        1.0, "Turning randomly while backing up: turn rate drawn uniformly up to this, random sign, rad/s.",
-        low=0.0, high=20.0,
+    random_turn_min: float = param(
+        1.2, "Turning randomly (after waiting in vain): the angle is uniform in [min, max], random sign, rad.",
+        low=0.0, high=2 * math.pi,
     )
+    random_turn_max: float = param(3.1, "Upper end of the random turn angle, rad.", low=0.0, high=2 * math.pi)
 
 
 @dataclass
@@ -431,6 +432,8 @@ class BehaviorParams:
     forage: ForageParams = field(default_factory=ForageParams)
 
     def validate(self, prefix: str) -> None:
+        if self.avoid.random_turn_min > self.avoid.random_turn_max:
+            raise ConfigError(f"{prefix}avoid.random_turn_min: must not exceed avoid.random_turn_max")
         if self.clock.day_length + self.clock.night_length <= 0:
             raise ConfigError(f"{prefix}clock.day_length: day_length + night_length must be > 0")
         if self.disperse.delta <= self.avoid.delta_avoid:

@@ -32,8 +32,8 @@ from nerd_herd_ros.behaviors.params import BehaviorParams
 from nerd_herd_ros.behaviors.state import SensorView
 from nerd_herd_ros.contract import BUMP_LEFT, BUMP_REAR_LEFT, BUMP_REAR_RIGHT, BUMP_RIGHT, TIP_LEFT, TIP_RIGHT
 
-FREE, TURN, BACKUP, WAIT, RANDOM = 0, 1, 2, 3, 4
-MODE_NAMES = ("free", "turn", "backup", "wait", "random")
+FREE, TURN, BACKUP, WAIT = 0, 1, 2, 3
+MODE_NAMES = ("free", "turn", "backup", "wait")
 
 
 def obstacle_sides(s: SensorView, ir_threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,7 +69,15 @@ class AvoidOtherAgents(Behavior):
 
 
 class AvoidEverythingElse(Behavior):
-    """Algorithm 4.2 on IRs and contact switches, with per-robot motor-program memory."""
+    """Algorithm 4.2 on IRs and contact switches, with per-robot motor-program memory.
+
+    Modes: ``FREE`` (nothing to avoid), ``TURN`` (a timed turn away), ``BACKUP``
+    (backing up, followed by a turn of a stored angle and direction) and
+    ``WAIT`` (stopped, obstacle on both sides).  "Turn randomly and back up"
+    is a back-up followed by a turn of random direction and a random angle in
+    [random_turn_min, random_turn_max]: backing up first frees the fork, so
+    the turn is possible even in a corner.
+    """
 
     name = "avoid_everything_else"
     sections = ("avoid",)
@@ -81,11 +89,11 @@ class AvoidEverythingElse(Behavior):
         self.mode = np.zeros(n, dtype=np.int64)
         self.timer = np.zeros(n)
         self.sign = np.zeros(n)
+        self.after = np.zeros(n)  # angle of the turn that follows a back-up
         self.streak_sign = np.zeros(n)
         self.streak_count = np.zeros(n, dtype=np.int64)
         self.clear_time = np.zeros(n)
         self.waited = np.zeros(n)
-        self.random_w = np.zeros(n)
 
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         a = self.params.avoid
@@ -96,34 +104,30 @@ class AvoidEverythingElse(Behavior):
             self.clear_time = np.where(rows, self.clear_time + dt, self.clear_time)
             self.streak_count = np.where(rows & (self.clear_time > a.streak_reset), 0, self.streak_count)
             return Motion.idle(ctx.n, self.source)
-        mode, timer, sign = self.mode.copy(), self.timer.copy(), self.sign.copy()
+        mode, timer, sign, after = self.mode.copy(), self.timer.copy(), self.sign.copy(), self.after.copy()
         streak_sign, streak_count = self.streak_sign.copy(), self.streak_count.copy()
-        clear_time, waited, random_w = self.clear_time.copy(), self.waited.copy(), self.random_w.copy()
+        clear_time, waited = self.clear_time.copy(), self.waited.copy()
 
         # 1. Motor programs under way count down; a rear contact ends backing up.
-        program = (mode == TURN) | (mode == BACKUP) | (mode == RANDOM)
+        program = (mode == TURN) | (mode == BACKUP)
         timer = np.where(program, timer - dt, timer)
-        backing = (mode == BACKUP) | (mode == RANDOM)
-        abort = backing & rear
-        mode = np.where(abort, FREE, mode)
-        timer = np.where(abort, 0.0, timer)
-        backed = (mode == BACKUP) & (timer <= 0)
+        backed = (mode == BACKUP) & ((timer <= 0) | rear)
         mode = np.where(backed, TURN, mode)
-        timer = np.where(backed, a.backup_turn_angle / a.turn_rate, timer)
-        finished = ((mode == TURN) | (mode == RANDOM)) & (timer <= 0)
-        mode = np.where(finished, FREE, mode)
+        timer = np.where(backed, after / a.turn_rate, timer)
+        mode = np.where((mode == TURN) & (timer <= 0), FREE, mode)
 
         # 2. Robots not in a program react to what they sense now.
         deciding = (mode == FREE) | (mode == WAIT)
         both = deciding & left & right
-        was_waiting = mode == WAIT
-        waited = np.where(both, np.where(was_waiting, waited + dt, 0.0), 0.0)
+        waited = np.where(both, np.where(mode == WAIT, waited + dt, 0.0), 0.0)
         mode = np.where(both, WAIT, mode)
         give_up = both & (waited >= a.wait_time)
         if give_up.any():
-            draw = ctx.rng.uniform(-a.random_turn_rate, a.random_turn_rate, size=ctx.n)
-            random_w = np.where(give_up, draw, random_w)
-        mode = np.where(give_up, RANDOM, mode)
+            turn = ctx.rng.uniform(a.random_turn_min, a.random_turn_max, size=ctx.n)
+            side = ctx.rng.choice([-1.0, 1.0], size=ctx.n)
+            after = np.where(give_up, turn, after)
+            sign = np.where(give_up, side, sign)
+        mode = np.where(give_up, BACKUP, mode)
         timer = np.where(give_up, a.backup_time, timer)
         waited = np.where(give_up, 0.0, waited)
 
@@ -134,6 +138,7 @@ class AvoidEverythingElse(Behavior):
         big = one & (streak_count > a.streak)  # this would be one turn more than `streak` in a row
         mode = np.where(big, BACKUP, np.where(one, TURN, mode))
         timer = np.where(big, a.backup_time, np.where(one, a.turn_angle / a.turn_rate, timer))
+        after = np.where(big, a.backup_turn_angle, after)
         sign = np.where(one, turn_sign, sign)
         streak_count = np.where(big, 0, streak_count)
 
@@ -143,20 +148,17 @@ class AvoidEverythingElse(Behavior):
         streak_count = np.where(clear_time > a.streak_reset, 0, streak_count)
 
         # 3. Output.
-        v = np.select(
-            [mode == TURN, mode == BACKUP, mode == RANDOM], [a.turn_speed, -a.backup_speed, -a.backup_speed], 0.0
-        )
-        w = np.select([mode == TURN, mode == RANDOM], [sign * a.turn_rate, random_w], 0.0)
+        v = np.select([mode == TURN, mode == BACKUP], [a.turn_speed, -a.backup_speed], 0.0)
+        w = np.where(mode == TURN, sign * a.turn_rate, 0.0)
         out = Motion.idle(ctx.n, self.source)
         out.set_direct(mode != FREE, v, w)
 
         c = self.commit
         self.mode, self.timer = c(rows, mode, self.mode), c(rows, timer, self.timer)
-        self.sign = c(rows, sign, self.sign)
+        self.sign, self.after = c(rows, sign, self.sign), c(rows, after, self.after)
         self.streak_sign = c(rows, streak_sign, self.streak_sign)
         self.streak_count = c(rows, streak_count, self.streak_count)
         self.clear_time, self.waited = c(rows, clear_time, self.clear_time), c(rows, waited, self.waited)
-        self.random_w = c(rows, random_w, self.random_w)
         return out
 
 
