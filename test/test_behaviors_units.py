@@ -622,3 +622,13 @@ def test_make_controller_validates_its_arguments() -> None:
     assert ctl.params.homing.speed == 0.1
     assert dataclasses.is_dataclass(ctl.params)
     assert math.isnan(ctl.home_distance[0])
+
+
+def test_event_and_behavior_order_match_the_learning_space() -> None:
+    space = pytest.importorskip("nerd_herd_ros.learning.space")
+    from nerd_herd_ros.behaviors import LEARNED_BEHAVIORS
+
+    assert EVENTS == space.EVENTS
+    assert LEARNED_BEHAVIORS == space.BEHAVIORS
+    chosen = load_definition("learned").node("chosen")
+    assert [name.replace("_", "-") for name in chosen.options] == list(space.BEHAVIORS)

@@ -79,7 +79,8 @@ def evaluate(state: RobotState, params: BehaviorParams) -> dict[str, np.ndarray]
     holding = sensors.holding
     crowd = (nb.known & (nb.dist <= c.crowded_radius)).sum(axis=1) >= c.crowded_count
     idx, _ = leader(nb, state.heading, holding, c.behind_kin_range, c.behind_kin_angle)
-    near = np.nan_to_num(nearest_distance(nb, known), nan=np.inf) <= c.intruder_radius
+    with np.errstate(invalid="ignore"):
+        near = nearest_distance(nb, known) <= c.intruder_radius  # nan (own position unknown) compares False
     left, right, _ = obstacle_sides(sensors, params.avoid.ir_threshold)
     return {
         "at-home?": at_home(state.xy, known, params.home),

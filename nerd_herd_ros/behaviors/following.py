@@ -27,7 +27,8 @@ from nerd_herd_ros.behaviors.operators import Neighbors, gather, nearest
 def leader(nb: Neighbors, heading: np.ndarray, holding: np.ndarray, distance: float,
            angle: float) -> tuple[np.ndarray, np.ndarray]:
     """The kin robot each row would follow: column index ``(n,)`` (-1: none) and its relative position."""
-    ahead = nb.kin(holding) & (np.abs(np.nan_to_num(nb.bearing(heading), nan=np.pi)) <= angle)
+    with np.errstate(invalid="ignore"):
+        ahead = nb.kin(holding) & (np.abs(nb.bearing(heading)) <= angle)  # nan (unknown) compares False
     idx, _ = nearest(nb, 1, distance, ahead)
     rel = gather(nb.rel, idx)[:, 0]
     return idx[:, 0], rel

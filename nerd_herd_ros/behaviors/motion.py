@@ -54,14 +54,16 @@ class Motion:
     @classmethod
     def idle(cls, n: int, source: int = -1) -> Motion:
         """No opinion for any robot."""
+        z = np.zeros(n)
+        f = np.zeros(n, dtype=bool)
         return cls(
             vec=np.zeros((n, 2)),
-            active=np.zeros(n, dtype=bool),
-            direct=np.zeros(n, dtype=bool),
-            v=np.zeros(n),
-            w=np.zeros(n),
+            active=f,
+            direct=f.copy(),
+            v=z,
+            w=z.copy(),
             grip=np.full(n, GRIP_NONE, dtype=np.int8),
-            hold=np.zeros(n, dtype=bool),
+            hold=f.copy(),
             source=np.full(n, source, dtype=np.int64),
         )
 
@@ -78,7 +80,8 @@ class Motion:
         return int(self.active.shape[0])
 
     def copy(self) -> Motion:
-        return Motion(**{k: getattr(self, k).copy() for k in self.__dataclass_fields__})
+        return Motion(vec=self.vec.copy(), active=self.active.copy(), direct=self.direct.copy(), v=self.v.copy(),
+                      w=self.w.copy(), grip=self.grip.copy(), hold=self.hold.copy(), source=self.source.copy())
 
     def set_direct(self, rows: np.ndarray, v: np.ndarray | float, w: np.ndarray | float) -> None:
         """Make ``rows`` (bool mask) direct (v, w) commands."""
@@ -92,10 +95,12 @@ class Motion:
         """Take ``other``'s rows where ``rows`` (bool mask)."""
         if not rows.any():
             return
-        r1 = rows[:, None]
-        self.vec = np.where(r1, other.vec, self.vec)
-        for name in ("active", "direct", "v", "w", "source"):
-            setattr(self, name, np.where(rows, getattr(other, name), getattr(self, name)))
+        self.vec = np.where(rows[:, None], other.vec, self.vec)
+        self.active = np.where(rows, other.active, self.active)
+        self.direct = np.where(rows, other.direct, self.direct)
+        self.v = np.where(rows, other.v, self.v)
+        self.w = np.where(rows, other.w, self.w)
+        self.source = np.where(rows, other.source, self.source)
         if not keep_grip:
             self.grip = np.where(rows, other.grip, self.grip).astype(np.int8)
         if not keep_hold:

@@ -157,6 +157,10 @@ def nearest(nb: Neighbors, count: int, delta: float = np.inf,
     n, k = d.shape
     if k == 0:
         return np.full((n, count), -1, dtype=np.int64), np.full((n, count), np.inf)
+    if count == 1:
+        j = np.argmin(d, axis=1)
+        dist = d[np.arange(n), j]
+        return np.where(np.isfinite(dist), j, -1)[:, None], dist[:, None]
     take = min(count, k)
     order = np.argsort(d, axis=1, kind="stable")[:, :take]
     dist = np.take_along_axis(d, order, axis=1)

@@ -411,6 +411,28 @@ class ForageParams:
 
 
 @dataclass
+class DockParams:
+    """Docking (Algorithm 5.2): how the robots wander while no edge is sensed."""
+
+    speed: float = param(0.15, "Forward speed while docking, m/s (the edge stops a robot within a tick).",
+                         low=0.0, high=5.0)
+    d_forward: float = param(1.5, "Distance between random heading changes while docking, m.", low=0.01, high=_BIG)
+    delta_avoid: float = param(
+        0.0,
+        "δ_avoid of Avoid-Other-Agents (radio) while docking, m; 0: nearby robots are avoided by the IRs like "
+        "any obstacle.  A radio δ_avoid keeps the next robots that far from every parked one, closing the gaps "
+        "along the edge (measured: 0.35 m parks 20/20 trials but the last robot takes up to 136 s, 0 at most 86 s).",
+        low=0.0, high=_BIG,
+    )
+    max_turn: float = param(
+        1.0,
+        "Random heading changes while docking are uniform in ±this, rad (Algorithm 5.2 says only 'go forward'; "
+        "a robot that never turns can bounce between two walls forever).",
+        low=0.0, high=math.pi,
+    )
+
+
+@dataclass
 class BehaviorParams:
     """Everything the behavior layer of one fleet (or one robot) is configured with."""
 
@@ -430,6 +452,7 @@ class BehaviorParams:
     surround: SurroundParams = field(default_factory=SurroundParams)
     puck: PuckParams = field(default_factory=PuckParams)
     forage: ForageParams = field(default_factory=ForageParams)
+    dock: DockParams = field(default_factory=DockParams)
 
     def validate(self, prefix: str) -> None:
         if self.avoid.random_turn_min > self.avoid.random_turn_max:

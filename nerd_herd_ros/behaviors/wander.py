@@ -56,14 +56,16 @@ class AvoidOtherAgents(Behavior):
         nb = ctx.nb
         if not (nb.known & (nb.dist < a.delta_avoid)).any():
             return Motion.idle(ctx.n, self.source)
-        among = nb.known & (np.abs(nb.bearing(ctx.heading)) <= a.field_of_view)
+        bearings = nb.bearing(ctx.heading)
+        with np.errstate(invalid="ignore"):
+            among = nb.known & (np.abs(bearings) <= a.field_of_view)
         if a.agents == "non_kin":
             among &= ~nb.kin(ctx.state.holding)
         idx, dist = nearest(nb, 1, a.delta_avoid, among)
         active = idx[:, 0] >= 0
         if not active.any():
             return Motion.idle(ctx.n, self.source)
-        bearing = np.take_along_axis(np.nan_to_num(nb.bearing(ctx.heading)), np.maximum(idx, 0), axis=1)[:, 0]
+        bearing = bearings[np.arange(ctx.n), np.maximum(idx[:, 0], 0)]
         turn = np.where(bearing > 0, -a.agent_turn, a.agent_turn)  # agent on the left: turn right
         return Motion.vector(heading_vector(ctx.heading, a.agent_speed, turn), active, self.source)
 

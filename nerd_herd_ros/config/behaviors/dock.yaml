@@ -3,8 +3,8 @@ name: dock
 description: >
   If the ground cannot be sensed (a down-pointing IR over the edge), stop;
   if another robot or an obstacle is near, avoid; if all is clear, go forward
-  (no random turns: Algorithm 5.2 only goes forward).  Avoiding drops takes
-  precedence over the rest.
+  (safe-wandering with rare random turns: dock.speed, dock.d_forward, dock.max_turn).
+  Avoiding drops takes precedence over the rest.
 root: dock
 nodes:
   dock:
@@ -15,4 +15,6 @@ nodes:
         - [0, go_forward]
   go_forward:
     behavior: safe_wandering
-    params: {wander: {max_turn: 0.0}}
+    params:
+      wander: {speed: $dock.speed, d_forward: $dock.d_forward, max_turn: $dock.max_turn}
+      avoid: {delta_avoid: $dock.delta_avoid}
