@@ -108,3 +108,26 @@ def test_following_keeps_the_leader_within_theta() -> None:
         durations.append(longest_streak(flags) * 0.2)
         assert flags.any(axis=(1, 2)).mean() > 0.2  # someone follows a fifth of the time (measured 0.28-0.92)
     assert min(durations) > 15.0, durations  # measured 24-77 s uninterrupted
+
+
+def test_one_robot_controllers_match_the_batch_controller() -> None:
+    """The same code runs n robots in a batch and one robot per ROS node (n == 1)."""
+    from nerd_herd_ros.behaviors import make_controller
+    from nerd_herd_ros.contract import Command
+
+    params = {"radio": {"stagger": False}, "avoid": {"wait_time": 600.0}}  # no random draws in this run
+    cfg = world(robots={"count": 5}, **NO_PUCKS)
+    sim = Simulator(cfg)
+    obs = sim.reset(4)
+    batch = make_controller("home", 5, params=params, rng=np.random.default_rng(0))
+    singles = [make_controller("home", 1, robot_ids=[i], params=params, rng=np.random.default_rng(i))
+               for i in range(5)]
+    for _ in range(300):
+        cmd = batch.step(obs)
+        parts = [c.step(obs.row(i)) for i, c in enumerate(singles)]
+        for name in ("v", "w", "grip", "tx"):
+            np.testing.assert_array_equal(getattr(cmd, name), np.concatenate([getattr(p, name) for p in parts]))
+        np.testing.assert_array_equal(cmd.tx_packets[cmd.tx], np.concatenate([p.tx_packets[p.tx] for p in parts]))
+        assert isinstance(cmd, Command)
+        obs = sim.step(cmd)
+    assert batch.state.accepted_packets == sum(c.state.accepted_packets for c in singles) > 0

@@ -632,3 +632,15 @@ def test_event_and_behavior_order_match_the_learning_space() -> None:
     assert LEARNED_BEHAVIORS == space.BEHAVIORS
     chosen = load_definition("learned").node("chosen")
     assert [name.replace("_", "-") for name in chosen.options] == list(space.BEHAVIORS)
+
+
+def test_malformed_radio_deliveries_are_dropped_and_counted() -> None:
+    st = fresh_state(1)
+    obs = observation(1, 0.0, pose=[[0.0, 0.0, 0.0]], heard=[(0, 5, 1.0, 0.0, 0), (0, 6, 0.0, 1.0, 0)])
+    obs.rx_robot = np.array([0, 3])  # the second names a receiver this controller does not run
+    st.update(obs, np.zeros(1), np.zeros(1))
+    assert st.counters.malformed_rx == 1 and st.neighbors.ids.tolist() == [5]
+    obs = observation(1, 0.1, new=False)
+    obs.rx_robot, obs.rx_packets = np.array([0]), np.zeros((1, 4), dtype=np.uint8)
+    st.update(obs, np.zeros(1), np.zeros(1))
+    assert st.counters.malformed_rx == 2

@@ -11,8 +11,9 @@
   estimate re-locks onto the fixes;
 * the heading estimate (finite from the start: before the first fix it is
   dead-reckoned from 0, which is enough for egocentric behaviors);
-* the neighbour table fed from the delivered radio packets (rejected packets
-  are counted by the table);
+* the neighbour table fed from the delivered radio packets (packets that fail
+  their checks are counted by the table; deliveries addressed to a row this
+  controller does not run, or of the wrong shape, in ``malformed_rx``);
 * the puck state (the gripper's ``holding`` switch);
 * the circadian clock (night-time?);
 * sensor staleness (age of the position fix, age of every neighbour entry)
@@ -45,6 +46,7 @@ class Counters:
     clock_faults: int = 0
     untransmitted: int = 0
     transmitted: int = 0
+    malformed_rx: int = 0
 
 
 @dataclass
@@ -111,9 +113,23 @@ class RobotState:
         self._fold_fixes(obs, t)
         self.sensors = self._validated_sensors(obs)
         self.holding = self.sensors.holding
-        self.table.update(t, np.asarray(obs.rx_robot, dtype=np.int64), np.asarray(obs.rx_packets, dtype=np.uint8))
+        self._receive(t, obs)
         self.clock.update(t)
         self.neighbors = Neighbors.from_table(self.table, t, self.xy, self.position_known)
+
+    def _receive(self, t: float, obs: Observation) -> None:
+        rx = np.asarray(obs.rx_robot, dtype=np.int64).reshape(-1)
+        packets = np.asarray(obs.rx_packets, dtype=np.uint8)
+        if packets.size == 0 and rx.size == 0:
+            return
+        if packets.ndim != 2 or packets.shape[1] != PACKET_LEN or packets.shape[0] != rx.shape[0]:
+            self.counters.malformed_rx += max(int(rx.shape[0]), 1)
+            return
+        ok = (rx >= 0) & (rx < self.n)
+        if not ok.all():
+            self.counters.malformed_rx += int((~ok).sum())
+            rx, packets = rx[ok], packets[ok]
+        self.table.update(t, rx, packets)
 
     def _dead_reckon(self, v: np.ndarray, w: np.ndarray, dt: float) -> None:
         mid = self.heading + 0.5 * w * dt
