@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "info": "nerd_herd_ros.commands.info",
     "play": "nerd_herd_ros.commands.play",
     "view": "nerd_herd_ros.commands.view",
+    "experiment": "nerd_herd_ros.commands.experiment",
 }
 
 

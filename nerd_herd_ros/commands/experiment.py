@@ -1,0 +1,91 @@
+"""``nerd_herd experiment``: rerun the thesis's experiments headless, seeded, over the cores.
+
+``nerd_herd experiment list`` names them; ``nerd_herd experiment <name>`` runs
+one, ``nerd_herd experiment all`` runs every registered one and writes
+``<out>/REPORT.md``.  Results go under ``<out>/<name>/`` (see
+:mod:`nerd_herd_ros.experiments.runner`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def _option(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
+    import yaml
+
+    return key.strip(), yaml.safe_load(value)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "experiment", help="run a thesis experiment headless (or 'all', or 'list')",
+        description="Run one of the thesis's experiments headless and seeded, trials spread over worker "
+        "processes; writes results.csv, trials.jsonl, config.json, figures, section.md and summary.json under "
+        "OUT/<name>/ ('all' also writes OUT/REPORT.md).")
+    p.add_argument("name", help="experiment name, 'all' or 'list'")
+    p.add_argument("--out", default="results", help="results directory (default: results)")
+    p.add_argument("--trials", type=int, default=None, help="trials per cell (default: the thesis's protocol)")
+    p.add_argument("--robots", type=int, default=None, help="robots per trial (default: the protocol's)")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds per trial")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run's SeedSequence (default 0)")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default 2; 1 runs in this process)")
+    p.add_argument("--set", dest="options", type=_option, action="append", default=[], metavar="KEY=VALUE",
+                   help="experiment-specific option, e.g. --set arena=4.5 (repeatable; 'list' shows them)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--reanalyse", action="store_true",
+                   help="rerun only the analysis of the results already in OUT (figures, section, summary)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from nerd_herd_ros.experiments import registry, runner
+
+    if args.name == "list":
+        for name in registry.names():
+            exp = registry.get(name)
+            pr = exp.protocol
+            opts = ", ".join(f"{k}={v}" for k, v in pr.options.items())
+            print(f"{name}: {exp.title}\n    default: {pr.trials} trials per cell, {pr.robots} robots, "
+                  f"{pr.duration:g} s" + (f"; options: {opts}" if opts else ""))
+        return 0
+    if args.jobs is not None and args.jobs < 1:
+        print("nerd_herd experiment: --jobs must be at least 1", file=sys.stderr)
+        return 2
+    names = registry.names() if args.name == "all" else [args.name]
+    try:
+        experiments = [registry.get(n) for n in names]
+    except ValueError as exc:
+        print(f"nerd_herd experiment: {exc}", file=sys.stderr)
+        return 2
+    kwargs = dict(out=args.out, seed=args.seed, jobs=args.jobs or runner.DEFAULT_JOBS, trials=args.trials,
+                  robots=args.robots, duration=args.duration, options=dict(args.options), progress=not args.quiet)
+    try:  # check the overrides before any trial runs
+        known = {k for e in experiments for k in e.protocol.options}
+        unknown = sorted(set(kwargs["options"]) - known)  # type: ignore[arg-type]
+        if unknown:
+            raise ValueError(f"unknown option(s) {', '.join(unknown)} (see 'nerd_herd experiment list')")
+        for e in experiments:
+            own = {k: v for k, v in kwargs["options"].items() if k in e.protocol.options}  # type: ignore[union-attr]
+            e.protocol.replaced(args.trials, args.robots, args.duration, own)
+    except ValueError as exc:
+        print(f"nerd_herd experiment: {exc}", file=sys.stderr)
+        return 2
+    if args.reanalyse:
+        results = [runner.reanalyse(e, out=args.out) for e in experiments]
+        if args.name == "all":
+            from pathlib import Path
+
+            total = sum(r.trials_elapsed for r in results)
+            (Path(args.out) / "REPORT.md").write_text(runner.report_markdown(results, total))
+        return 0
+    if args.name == "all":
+        runner.run_many(experiments, **kwargs)
+    else:
+        runner.run(experiments[0], **kwargs)
+    return 0

@@ -1,0 +1,36 @@
+"""The registered experiments: name -> "module:Class".
+
+Registering a new experiment is one line below (keep the thesis order:
+chapters 4, 5, then 8).  Modules are imported only when an experiment is
+used, so ``nerd_herd experiment list`` stays fast and one broken experiment
+does not take the others down.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from .base import Experiment
+
+#: ``nerd_herd experiment <name>`` -> the class implementing it.
+EXPERIMENTS: dict[str, str] = {
+    "learning": "nerd_herd_ros.experiments.learning:LearningExperiment",
+}
+
+
+def names() -> list[str]:
+    """Registered experiment names, in registry order."""
+    return list(EXPERIMENTS)
+
+
+def get(name: str) -> Experiment:
+    """A fresh instance of the experiment registered as ``name``."""
+    try:
+        target = EXPERIMENTS[name]
+    except KeyError:
+        raise ValueError(f"unknown experiment {name!r} (known: {', '.join(EXPERIMENTS)})") from None
+    module, _, cls = target.partition(":")
+    exp = getattr(importlib.import_module(module), cls)()
+    if not isinstance(exp, Experiment) or exp.name != name:
+        raise TypeError(f"{target} is not an Experiment named {name!r}")
+    return exp

@@ -1,0 +1,366 @@
+"""Running an experiment: seeded trials spread over worker processes, results and report files.
+
+``run(experiment, out=..., seed=..., jobs=..., trials=..., robots=..., duration=..., options=...)``
+
+1. derives the protocol (the experiment's defaults with the overrides);
+2. enumerates the tasks, one per (cell, trial), each with its own seed from
+   one ``SeedSequence(seed, spawn_key=(cell, trial))`` -- so a trial's
+   result depends only on the seed, its cell and its number, never on how
+   many workers ran or in which order they finished;
+3. runs them in a ``ProcessPoolExecutor`` with ``jobs`` workers (``jobs 1``:
+   in this process), with a progress bar on stderr;
+4. writes under ``out/<name>/``: ``results.csv`` (one row per trial: cell,
+   trial, seed, the config used and every scalar metric), ``trials.jsonl``
+   (the same rows with the non-scalar detail), ``config.json`` (protocol,
+   seed, cells), whatever figures and tables :meth:`Experiment.analyse`
+   writes, ``section.md`` and ``summary.json`` (headline figures, verdict,
+   timing).
+
+:func:`run_many` runs several experiments and writes ``out/REPORT.md``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .base import FIGDIR, Analysis, Experiment, Protocol
+from .progress import ProgressBar, clock
+
+DEFAULT_JOBS = 2
+#: Row key of a trial's wall-clock seconds: given to ``analyse``, kept out of results.csv and trials.jsonl
+#: (which depend on the seed alone).
+WALL = "_wall_s"
+CPU = "_cpu_s"  #: the same for the trial's CPU seconds (less sensitive to other load on the machine)
+_SCALAR = (bool, int, float, str, type(None), np.bool_, np.integer, np.floating)
+
+
+def trial_seed(seed: int, cell: int, trial: int) -> int:
+    """The seed of trial ``trial`` of cell ``cell`` in a run seeded ``seed`` (a 63-bit integer)."""
+    ss = np.random.SeedSequence(int(seed), spawn_key=(int(cell), int(trial)))
+    return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+@dataclass
+class Task:
+    cell: int
+    trial: int
+    seed: int
+    config: dict[str, Any]
+
+
+@dataclass
+class RunResult:
+    """What one experiment run produced."""
+
+    name: str
+    out_dir: Path
+    protocol: Protocol
+    rows: list[dict[str, Any]]
+    analysis: Analysis
+    elapsed: float  #: wall-clock seconds, trials and analysis
+    trials_elapsed: float  #: wall-clock seconds of the trials alone
+    jobs: int
+    section: str = ""  #: the full markdown section (heading, claim, body, verdict)
+    files: list[str] = field(default_factory=list)
+
+
+def tasks_for(experiment: Experiment, protocol: Protocol, seed: int) -> list[Task]:
+    """Every (cell, trial) of the protocol with its config and seed."""
+    out: list[Task] = []
+    for c, cell in enumerate(experiment.cells(protocol)):
+        cell = dict(cell)
+        trials = int(cell.pop("trials", protocol.trials))
+        config = {"robots": protocol.robots, "duration": protocol.duration, **protocol.options, **cell}
+        for k in range(trials):
+            out.append(Task(c, k, trial_seed(seed, c, k), dict(config)))
+    return out
+
+
+def _run_task(experiment: Experiment, task: Task) -> tuple[int, int, dict[str, Any], tuple[float, float]]:
+    start = time.perf_counter()
+    cpu = time.process_time()
+    try:
+        metrics = experiment.trial(dict(task.config), task.seed)
+    except Exception as exc:  # name the trial: the traceback alone does not say which one failed
+        raise RuntimeError(f"{experiment.name}: trial {task.trial} of cell {task.cell} "
+                           f"(config {task.config}, seed {task.seed}) failed: {exc!r}") from exc
+    return task.cell, task.trial, metrics, (time.perf_counter() - start, time.process_time() - cpu)
+
+
+def _is_scalar(value: Any) -> bool:
+    return isinstance(value, _SCALAR)
+
+
+def _plain(value: Any) -> Any:
+    """JSON-serialisable copy (numpy scalars and arrays to Python, non-finite floats to None)."""
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    return value
+
+
+def _csv_value(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))  # shortest round-trip text: deterministic
+    return str(value)
+
+
+def write_rows(rows: Sequence[Mapping[str, Any]], out_dir: Path) -> list[str]:
+    """``results.csv`` (scalar columns) and ``trials.jsonl`` (everything); returns the file names."""
+    rows = [{k: v for k, v in row.items() if not k.startswith("_")} for row in rows]
+    columns: list[str] = []
+    for row in rows:
+        for key, value in row.items():
+            if key not in columns and _is_scalar(value):
+                columns.append(key)
+    with open(out_dir / "results.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(columns)
+        for row in rows:
+            w.writerow([_csv_value(row.get(k)) if _is_scalar(row.get(k)) else "" for k in columns])
+    with open(out_dir / "trials.jsonl", "w") as fh:
+        for row in rows:
+            fh.write(json.dumps(_plain(row), sort_keys=False, allow_nan=False) + "\n")
+    return ["results.csv", "trials.jsonl"]
+
+
+def write_timing(rows: Sequence[Mapping[str, Any]], out_dir: Path) -> str:
+    """``timing.csv``: wall-clock and CPU seconds per trial (apart from the seed-determined results)."""
+    with open(out_dir / "timing.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["cell", "trial", "wall_s", "cpu_s"])
+        for row in rows:
+            w.writerow([row["cell"], row["trial"], row.get(WALL, ""), row.get(CPU, "")])
+    return "timing.csv"
+
+
+def load_rows(out_dir: Path) -> list[dict[str, Any]]:
+    """The rows of a finished run (``trials.jsonl``, with ``timing.csv`` merged back in if present)."""
+    rows = [json.loads(line) for line in (out_dir / "trials.jsonl").read_text().splitlines() if line.strip()]
+    timing = out_dir / "timing.csv"
+    if timing.is_file():
+        with open(timing, newline="") as fh:
+            times = {(int(r["cell"]), int(r["trial"])): r for r in csv.DictReader(fh)}
+        for row in rows:
+            t = times.get((int(row["cell"]), int(row["trial"])))
+            if t is not None and t["wall_s"] != "":
+                row[WALL], row[CPU] = float(t["wall_s"]), float(t["cpu_s"] or 0.0)
+    return rows
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.write_text(json.dumps(_plain(data), indent=2, allow_nan=False) + "\n")
+
+
+def _pool(jobs: int) -> cf.ProcessPoolExecutor:
+    # fork where the platform has it: workers start at once and experiments defined in a script
+    # (no ``if __name__ == "__main__"`` guard) work; spawn elsewhere
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method))
+
+
+def execute(experiment: Experiment, tasks: Sequence[Task], jobs: int = DEFAULT_JOBS,
+            progress: bool = True) -> tuple[list[dict[str, Any]], float]:
+    """Run ``tasks``; rows in (cell, trial) order and the wall-clock seconds the trials took."""
+    start = time.perf_counter()
+    bar = ProgressBar(len(tasks), label=experiment.name, enabled=progress)
+    results: dict[tuple[int, int], tuple[dict[str, Any], tuple[float, float]]] = {}
+    jobs = max(1, min(int(jobs), len(tasks) or 1))
+    try:
+        if jobs == 1:
+            for task in tasks:
+                c, k, metrics, dt = _run_task(experiment, task)
+                results[(c, k)] = (metrics, dt)
+                bar.advance()
+        else:
+            with _pool(jobs) as pool:
+                futures = [pool.submit(_run_task, experiment, task) for task in tasks]
+                try:
+                    for fut in cf.as_completed(futures):
+                        c, k, metrics, dt = fut.result()
+                        results[(c, k)] = (metrics, dt)
+                        bar.advance()
+                except BaseException:
+                    for f in futures:
+                        f.cancel()
+                    raise
+    finally:
+        bar.close()
+    rows = []
+    for task in tasks:
+        metrics, (wall, cpu) = results[(task.cell, task.trial)]
+        clash = set(metrics) & ({"cell", "trial", "seed"} | set(task.config))
+        if clash:
+            raise ValueError(f"{experiment.name}: metrics reuse config column names {sorted(clash)}")
+        rows.append({"cell": task.cell, "trial": task.trial, "seed": task.seed, **task.config, **metrics,
+                     WALL: round(wall, 3), CPU: round(cpu, 3)})
+    return rows, time.perf_counter() - start
+
+
+def _cell_times(rows: Sequence[Mapping[str, Any]], key: str = WALL) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for row in rows:
+        cell = str(row["cell"])
+        out[cell] = round(out.get(cell, 0.0) + float(row.get(key, 0.0)), 2)
+    return out
+
+
+def section_markdown(experiment: Experiment, protocol: Protocol, analysis: Analysis, seed: int,
+                     trials_elapsed: float, jobs: int, n_trials: int) -> str:
+    """The experiment's report section: heading, thesis claim, protocol and time, body, verdict."""
+    opts = ", ".join(f"{k} {v}" for k, v in protocol.options.items())
+    lines = [
+        f"## {experiment.name}: {experiment.title}",
+        "",
+        f"**Thesis.** {experiment.claim}",
+        "",
+        f"**Protocol.** {n_trials} trials ({protocol.trials} per cell), {protocol.robots} robots, "
+        f"{protocol.duration:g} simulated s per trial" + (f"; options: {opts}" if opts else "") + f"; seed {seed}. "
+        f"Wall-clock time of the trials: {trials_elapsed:.1f} s with {jobs} worker(s).",
+        "",
+        analysis.section.rstrip(),
+        "",
+        f"**Verdict: {analysis.verdict}.**",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs: int = DEFAULT_JOBS,
+        trials: int | None = None, robots: int | None = None, duration: float | None = None,
+        options: Mapping[str, Any] | None = None, progress: bool = True, echo: bool = True) -> RunResult:
+    """Run one experiment and write its files under ``out/<name>/`` (see the module docstring)."""
+    start = time.perf_counter()
+    protocol = experiment.protocol.replaced(trials, robots, duration, options)
+    out_dir = Path(out) / experiment.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tasks = tasks_for(experiment, protocol, seed)
+    write_json(out_dir / "config.json", {
+        "experiment": experiment.name,
+        "title": experiment.title,
+        "seed": int(seed),
+        "protocol": protocol.as_dict(),
+        "cells": experiment.cells(protocol),
+        "trials": len(tasks),
+        "command": " ".join(sys.argv) if sys.argv and sys.argv[0] else "",
+    })
+    rows, trials_elapsed = execute(experiment, tasks, jobs=jobs, progress=progress)
+    files = write_rows(rows, out_dir) + [write_timing(rows, out_dir)]
+    used_jobs = max(1, min(int(jobs), len(tasks) or 1))
+    analysis, section = _finish(experiment, protocol, rows, seed, out_dir, trials_elapsed, used_jobs, start)
+    elapsed = time.perf_counter() - start
+    files += ["config.json", "section.md", "summary.json", *analysis.figures, *analysis.files]
+    if echo:
+        if analysis.printed:
+            print(analysis.printed.rstrip())
+        print(f"{experiment.name}: {analysis.verdict}; {len(tasks)} trials in {clock(trials_elapsed)} "
+              f"({trials_elapsed:.1f} s, {used_jobs} workers), total {elapsed:.1f} s; files in {out_dir}")
+    return RunResult(experiment.name, out_dir, protocol, rows, analysis, elapsed, trials_elapsed, used_jobs,
+                     section, files)
+
+
+def _finish(experiment: Experiment, protocol: Protocol, rows: list[dict[str, Any]], seed: int, out_dir: Path,
+            trials_elapsed: float, jobs: int, start: float, total: float | None = None) -> tuple[Analysis, str]:
+    """Analyse the rows and write section.md and summary.json (``total``: the run's seconds, default: since start)."""
+    analysis = experiment.analyse(rows, protocol, out_dir)
+    section = section_markdown(experiment, protocol, analysis, seed, trials_elapsed, jobs, len(rows))
+    (out_dir / "section.md").write_text(section.replace(FIGDIR, ""))
+    write_json(out_dir / "summary.json", {
+        "experiment": experiment.name,
+        "verdict": analysis.verdict,
+        "headline": analysis.headline,
+        "protocol": protocol.as_dict(),
+        "seed": int(seed),
+        "timing": {"trials_s": round(trials_elapsed, 2),
+                   "total_s": round(time.perf_counter() - start if total is None else total, 2),
+                   "jobs": jobs, "cpu_count": os.cpu_count(), "trial_wall_s_per_cell": _cell_times(rows, WALL),
+                   "trial_cpu_s_per_cell": _cell_times(rows, CPU)},
+    })
+    return analysis, section
+
+
+def reanalyse(experiment: Experiment, out: str | Path = "results", echo: bool = True) -> RunResult:
+    """Redo the analysis of a finished run from its files (no trial is rerun): section, summary, figures."""
+    start = time.perf_counter()
+    out_dir = Path(out) / experiment.name
+    config = json.loads((out_dir / "config.json").read_text())
+    p = config["protocol"]
+    protocol = Protocol(int(p["trials"]), int(p["robots"]), float(p["duration"]), dict(p["options"]))
+    rows = load_rows(out_dir)
+    old = out_dir / "summary.json"
+    timing = json.loads(old.read_text()).get("timing", {}) if old.is_file() else {}
+    trials_elapsed = float(timing.get("trials_s", sum(float(r.get(WALL, 0.0)) for r in rows)))
+    jobs = int(timing.get("jobs", 1))
+    analysis, section = _finish(experiment, protocol, rows, int(config["seed"]), out_dir, trials_elapsed, jobs,
+                                start, float(timing["total_s"]) if "total_s" in timing else None)
+    if echo and analysis.printed:
+        print(analysis.printed.rstrip())
+        print(f"{experiment.name}: {analysis.verdict} (reanalysed {len(rows)} trials in {out_dir})")
+    return RunResult(experiment.name, out_dir, protocol, rows, analysis, time.perf_counter() - start,
+                     trials_elapsed, jobs, section, [])
+
+
+def report_markdown(results: Sequence[RunResult], total: float) -> str:
+    """REPORT.md: a table of verdicts and times, then every experiment's section."""
+    lines = [
+        "# Reproducing Matarić (1994): results report",
+        "",
+        "Generated by `nerd_herd experiment all`. Each section gives the thesis's claim, the protocol, the "
+        "measured result with its spread and a verdict. Metrics of the world come from the simulator's "
+        "ground truth.",
+        "",
+        "| experiment | verdict | trials | time |",
+        "|---|---|---|---|",
+    ]
+    for r in results:
+        lines.append(f"| [{r.name}](#{r.name}) | {r.analysis.verdict} | {len(r.rows)} | "
+                     f"{r.trials_elapsed:.1f} s ({r.jobs} workers) |")
+    lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}).", ""]
+    for r in results:
+        body = r.section.replace(FIGDIR, f"{r.name}/")
+        lines += [f'<a id="{r.name}"></a>', "", body, ""]
+    return "\n".join(lines)
+
+
+def run_many(experiments: Sequence[Experiment], out: str | Path = "results", report: bool = True,
+             **kwargs: Any) -> list[RunResult]:
+    """Run each experiment in turn (same overrides) and, if ``report``, write ``out/REPORT.md``."""
+    start = time.perf_counter()
+    results = []
+    for exp in experiments:
+        opts = kwargs.get("options") or {}
+        own = {k: v for k, v in opts.items() if k in exp.protocol.options}
+        results.append(run(exp, out=out, **{**kwargs, "options": own}))
+    total = time.perf_counter() - start
+    if report:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        (Path(out) / "REPORT.md").write_text(report_markdown(results, total))
+        print(f"all: {len(results)} experiments in {clock(total)} ({total:.1f} s); report {Path(out) / 'REPORT.md'}")
+    return results

@@ -1,0 +1,152 @@
+"""Statistics helpers for the experiments: summaries with confidence intervals and significance tests.
+
+Issue 6 asks for "mean, standard deviation and a confidence interval per
+point; a difference called significant only with a test that says so".
+
+* :func:`summarize` -- n, mean, sample standard deviation (ddof 1), the
+  95 % confidence interval of the mean from the t distribution, min, max.
+* :func:`compare` -- Welch's unequal-variance t-test (default) or the
+  Mann-Whitney U test, two-sided, at ``alpha`` (0.05): ``significant`` is
+  ``True`` only when the test's p-value is below ``alpha``.
+
+Samples may contain ``nan`` (e.g. "no visited condition"); they are dropped
+and the remaining count is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import stats as _st
+
+ALPHA = 0.05
+
+
+def _clean(values: Iterable[float]) -> np.ndarray:
+    arr = np.asarray(list(values) if not isinstance(values, np.ndarray) else values, dtype=np.float64).ravel()
+    return arr[np.isfinite(arr)]
+
+
+def mean(values: Iterable[float]) -> float:
+    """Mean of the finite values (``nan`` if there are none)."""
+    a = _clean(values)
+    return float(a.mean()) if a.size else math.nan
+
+
+def std(values: Iterable[float]) -> float:
+    """Sample standard deviation (ddof 1) of the finite values (``nan`` for fewer than two)."""
+    a = _clean(values)
+    return float(a.std(ddof=1)) if a.size >= 2 else math.nan
+
+
+def ci95(values: Iterable[float], confidence: float = 0.95) -> tuple[float, float]:
+    """Confidence interval of the mean, ``mean ± t_{(1+c)/2, n-1} · s / √n`` (``nan`` for n < 2).
+
+    A sample with zero spread gives the degenerate interval ``(mean, mean)``.
+    """
+    a = _clean(values)
+    if a.size < 2:
+        m = float(a.mean()) if a.size else math.nan
+        return (m, m) if a.size else (math.nan, math.nan)
+    m = float(a.mean())
+    s = float(a.std(ddof=1))
+    half = float(_st.t.ppf(0.5 + confidence / 2.0, a.size - 1)) * s / math.sqrt(a.size)
+    return (m - half, m + half)
+
+
+@dataclass
+class Summary:
+    """Spread of one sample."""
+
+    n: int
+    mean: float
+    std: float
+    ci_low: float
+    ci_high: float
+    min: float
+    max: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def text(self, fmt: str = ".1f", unit: str = "") -> str:
+        """``"62.3 % ± 8.1 (95 % CI 58.5-66.1, n 20)"``-style text."""
+        if self.n == 0:
+            return "no data"
+        u = f" {unit}" if unit else ""
+        if self.n < 2:
+            return f"{self.mean:{fmt}}{u} (n 1)"
+        return (f"{self.mean:{fmt}}{u} ± {self.std:{fmt}} (95 % CI {self.ci_low:{fmt}}–{self.ci_high:{fmt}}, "
+                f"n {self.n})")
+
+
+def summarize(values: Iterable[float]) -> Summary:
+    """n, mean, std, 95 % CI, min and max of the finite values."""
+    a = _clean(values)
+    if a.size == 0:
+        nan = math.nan
+        return Summary(0, nan, nan, nan, nan, nan, nan)
+    lo, hi = ci95(a)
+    return Summary(int(a.size), float(a.mean()), std(a), lo, hi, float(a.min()), float(a.max()))
+
+
+@dataclass
+class Comparison:
+    """A two-sided test of ``a`` against ``b``."""
+
+    test: str  #: "welch" or "mannwhitney"
+    n_a: int
+    n_b: int
+    mean_a: float
+    mean_b: float
+    difference: float  #: mean_b - mean_a
+    statistic: float
+    p_value: float
+    alpha: float
+    significant: bool
+
+    def as_dict(self) -> dict[str, float | str | bool]:
+        return asdict(self)
+
+    def text(self) -> str:
+        name = "Welch t-test" if self.test == "welch" else "Mann-Whitney U"
+        verdict = "significant" if self.significant else "not significant"
+        p = "n/a" if not math.isfinite(self.p_value) else (f"{self.p_value:.2g}" if self.p_value >= 1e-4 else "< 1e-4")
+        return f"{name} p = {p}, {verdict} at α = {self.alpha:g}"
+
+
+def compare(a: Iterable[float], b: Iterable[float], test: str = "welch", alpha: float = ALPHA) -> Comparison:
+    """Two-sided test of whether samples ``a`` and ``b`` differ.
+
+    ``test`` is ``"welch"`` (Welch's t-test, scipy ``ttest_ind(equal_var=False)``)
+    or ``"mannwhitney"`` (scipy ``mannwhitneyu``, two-sided).  With fewer than
+    two values on a side, or two constant samples (t undefined), the p-value is
+    ``nan`` -- or 0 for two constant samples that differ -- and the difference
+    is called significant only when ``p < alpha``.
+    """
+    x, y = _clean(a), _clean(b)
+    ma = float(x.mean()) if x.size else math.nan
+    mb = float(y.mean()) if y.size else math.nan
+    stat, p = math.nan, math.nan
+    if x.size >= 2 and y.size >= 2:
+        if test == "welch":
+            if np.ptp(x) == 0 and np.ptp(y) == 0:
+                p = 1.0 if ma == mb else 0.0  # no spread at all: the samples are equal or certainly differ
+            else:
+                r = _st.ttest_ind(x, y, equal_var=False)
+                stat, p = float(r.statistic), float(r.pvalue)
+        elif test == "mannwhitney":
+            if np.ptp(np.concatenate([x, y])) == 0:
+                p = 1.0
+            else:
+                r = _st.mannwhitneyu(x, y, alternative="two-sided")
+                stat, p = float(r.statistic), float(r.pvalue)
+        else:
+            raise ValueError(f"unknown test {test!r} (known: welch, mannwhitney)")
+    elif test not in ("welch", "mannwhitney"):
+        raise ValueError(f"unknown test {test!r} (known: welch, mannwhitney)")
+    significant = bool(math.isfinite(p) and p < alpha)
+    return Comparison(test, int(x.size), int(y.size), ma, mb, mb - ma, stat, p, alpha, significant)
