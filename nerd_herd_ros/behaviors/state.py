@@ -90,6 +90,7 @@ class RobotState:
         self.sensors: SensorView | None = None
         self.neighbors = Neighbors.empty(n)
         self.holding = np.zeros(n, dtype=bool)
+        self._known = np.zeros(n, dtype=bool)
 
     # -- per tick -------------------------------------------------------------------------------------
     def update(self, obs: Observation, v_cmd: np.ndarray, w_cmd: np.ndarray) -> None:
@@ -115,7 +116,8 @@ class RobotState:
         self.holding = self.sensors.holding
         self._receive(t, obs)
         self.clock.update(t)
-        self.neighbors = Neighbors.from_table(self.table, t, self.xy, self.position_known)
+        self._known = np.isfinite(self.xy).all(axis=1) & (self.fix_age <= p.position.timeout)
+        self.neighbors = Neighbors.from_table(self.table, t, self.xy, self._known)
 
     def _receive(self, t: float, obs: Observation) -> None:
         rx = np.asarray(obs.rx_robot, dtype=np.int64).reshape(-1)
@@ -192,7 +194,8 @@ class RobotState:
 
     @property
     def position_known(self) -> np.ndarray:
-        return np.isfinite(self.xy).all(axis=1) & (self.fix_age <= self.params.position.timeout)
+        """``(n,)``: an accepted fix within ``position.timeout`` (as of the last :meth:`update`)."""
+        return self._known
 
     @property
     def night(self) -> np.ndarray:

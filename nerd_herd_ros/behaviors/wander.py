@@ -7,8 +7,8 @@
   fork-tip switches, which cannot tell robots from walls: an obstacle on one
   side only turns the robot away; after ``streak`` consecutive identical
   turns it backs up and turns; an obstacle on both sides stops it to wait,
-  and if the obstacle persists for ``wait_time`` it backs up turning
-  randomly.  These are timed motor programs (direct commands).
+  and if the obstacle persists for ``wait_time`` it backs up and turns by a
+  random angle.  These are timed motor programs (direct commands).
 * :class:`Wander` is Alg 4.3's default: move forward, turning by a random
   angle every ``d_forward`` metres.
 * :class:`SafeWandering` (Alg 4.3) puts them in order of precedence:
@@ -184,7 +184,7 @@ class Wander(Behavior):
         self.turn_time = np.zeros(n)
         self.left = np.full(n, params.wander.d_forward)
 
-    def reanchor(self, rows: np.ndarray, heading: np.ndarray) -> None:
+    def cancel_turn(self, rows: np.ndarray) -> None:
         """Abandon the random turn of ``rows`` (after avoiding, carry on from the current heading)."""
         self.target = np.where(rows, np.nan, self.target)
 
@@ -243,7 +243,7 @@ class SafeWandering(Behavior):
 
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         out = self.avoid.step(ctx, rows)
-        self.wander.reanchor(rows & out.active, ctx.heading)
+        self.wander.cancel_turn(rows & out.active)
         wander = self.wander.step(ctx, rows & ~out.active)
         out.replace(~out.active, wander)
         return out
