@@ -126,9 +126,11 @@ class HomeParams:
         [], "p_home for homing, x, y in metres; empty: the centre of the home region.", length_multiple=2
     )
     margin: float = param(
-        0.15,
-        "at-home? holds when the position estimate is this far inside the home region, m (keeps a puck "
-        "dropped at the fork inside home despite position noise).",
+        0.3,
+        "at-home? holds when the position estimate is this far inside the home region, m.  Pucks are then "
+        "dropped well inside home despite position noise, and a puck lying in the outer ring of home is picked "
+        "up again and carried in rather than pushed out by robots leaving (foraging, 5 robots, 8 seeds: 7.6 "
+        "pucks home in 270 s with 0.3 against 6.8 with 0.15).",
         low=0.0, high=100.0,
     )
 
