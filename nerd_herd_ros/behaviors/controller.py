@@ -110,9 +110,9 @@ class Controller:
     def step(self, obs: Observation) -> Command:
         st = self.state
         st.update(obs, self._v, self._w)
+        assert st.sensors is not None
         values = cond.evaluate(st, self.params)
-        ctx = Context(state=st, sensors=st.sensors, nb=st.neighbors, conditions=values, rng=self.rng,  # type: ignore[arg-type]
-                      v_last=self._v)
+        ctx = Context(state=st, sensors=st.sensors, nb=st.neighbors, conditions=values, rng=self.rng, v_last=self._v)
         out = self.graph.step(ctx)
         v, w = self._command(out)
         self._v, self._w = v, w

@@ -233,6 +233,13 @@ class WanderParams:
     max_turn: float = param(
         math.pi / 2, "Random heading changes are uniform in ±this, rad.", low=0.0, high=math.pi
     )
+    turn_tolerance: float = param(
+        0.05, "A random turn is complete when the heading estimate is this close to its target, rad.", low=0.0,
+        high=math.pi,
+    )
+    turn_timeout: float = param(
+        1.0, "...or this long after it should have been completed at motion.max_turn_rate, s.", low=0.0, high=60.0
+    )
 
 
 @dataclass

@@ -170,8 +170,8 @@ class Wander(Behavior):
     "Forward" is egocentric (along the current heading), so in a direct
     combination wandering adds speed, not a direction of its own; only during
     a random turn does it pull toward the heading the turn aims at.  A turn
-    ends when the heading estimate reaches its target or after the time it
-    should take at ``motion.max_turn_rate`` plus one second.
+    ends when the heading estimate is within ``turn_tolerance`` of its target,
+    or ``turn_timeout`` after the time it should take at ``motion.max_turn_rate``.
     """
 
     name = "wander"
@@ -196,11 +196,12 @@ class Wander(Behavior):
         if start.any():
             u = ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n)
             target = np.where(start, wrap(ctx.heading + u), target)
-            turn_time = np.where(start, np.abs(u) / max(self.params.motion.max_turn_rate, 1e-9) + 1.0, turn_time)
+            rate = max(self.params.motion.max_turn_rate, 1e-9)
+            turn_time = np.where(start, np.abs(u) / rate + p.turn_timeout, turn_time)
             left = np.where(start, p.d_forward, left)
         turning = np.isfinite(target)
         err = np.where(turning, wrap(target - ctx.heading), 0.0)
-        done = turning & ((np.abs(err) < 0.05) | (turn_time <= 0))
+        done = turning & ((np.abs(err) < p.turn_tolerance) | (turn_time <= 0))
         target = np.where(done, np.nan, target)
         err = np.where(done, 0.0, err)
         vec = heading_vector(ctx.heading, p.speed, err)
