@@ -63,10 +63,10 @@ def test_foraging_delivers_pucks_home_more_over_time() -> None:
     for seed in (0, 1):
         cfg = world(robots={"count": 5, "start": "region", "start_region": [0.0, 0.0, 1.8, 1.8]},
                     arena={"width": 3.5, "height": 3.5}, pucks={"pile": [2.6, 2.6, 0.5]})
-        r = run("forage", cfg, seed, 270.0, every=10.0)
+        r = run("forage", cfg, seed, 240.0, every=10.0)
         at_home = np.array([int(g.puck_in_home.sum()) for g in r.samples])  # distinct pucks lying in home
         last = r.samples[-1]
-        assert at_home[-1] >= 3, at_home  # measured 3-16 (mean 7.6) over 8 seeds
+        assert at_home[-1] >= 3, at_home  # measured 3-16 (mean 7.6) over 8 seeds in 270 s; seeds 0, 1: 8, 4 in 240 s
         assert at_home[-1] > at_home[len(at_home) // 2], at_home  # more over time
         assert last.grasps.sum() >= 3 and last.delivered.sum() >= 3
         assert not last.fallen.any()

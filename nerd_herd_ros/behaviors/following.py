@@ -26,11 +26,19 @@ from nerd_herd_ros.behaviors.operators import Neighbors, gather, nearest
 
 def leader(nb: Neighbors, heading: np.ndarray, holding: np.ndarray, distance: float,
            angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """The kin robot each row would follow: column index ``(n,)`` (-1: none) and its relative position."""
+    """The kin robot each row would follow: column index ``(n,)`` (-1: none) and its relative position.
+
+    Computed once per tick per (distance, angle): behind-kin? and following share it.
+    """
+    key = ("leader", float(distance), float(angle), np.asarray(holding, dtype=bool).tobytes(),
+           np.asarray(heading).tobytes())
+    if key in nb.memo:
+        return nb.memo[key]
     with np.errstate(invalid="ignore"):
         ahead = nb.kin(holding) & (np.abs(nb.bearing(heading)) <= angle)  # nan (unknown) compares False
     idx, _ = nearest(nb, 1, distance, ahead)
     rel = gather(nb.rel, idx)[:, 0]
+    nb.memo[key] = (idx[:, 0], rel)
     return idx[:, 0], rel
 
 

@@ -55,6 +55,7 @@ class Neighbors:
     dist: np.ndarray
     age: np.ndarray
     _bearing: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False)
+    memo: dict = field(default_factory=dict, init=False, repr=False)  # per-tick results shared by behaviors
 
     @classmethod
     def from_table(cls, table: NeighborTable, t: float, own_xy: np.ndarray, own_known: np.ndarray) -> Neighbors:
