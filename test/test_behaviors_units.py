@@ -438,6 +438,9 @@ def _compile(nodes: dict, root: str = "top", params: BehaviorParams | None = Non
         ({"top": {"behavior": "homing"}, "spare": {"behavior": "resting"}}, "not reachable"),
         ({"top": {"behavior": "teleport"}}, "unknown behavior"),
         ({"top": {"external": ["homing", "homing"]}}, "appears twice"),
+        ({"top": {"compound": "nope"}}, r"nodes\.top\.compound: nope: no such definition"),
+        ({"top": {"switch": {"conditions": ["at-home?"], "table": [[2, "homing"], [1, "homing"]]}}},
+         "must be 0, 1 or"),
     ],
 )
 def test_definition_errors_are_clear(nodes: dict, message: str) -> None:

@@ -357,7 +357,10 @@ class _Compiler:
             raise DefinitionError(f"{where}.compound: expected the name of another definition")
         if value in self.stack:
             raise DefinitionError(f"{where}.compound: {value!r} includes itself ({' -> '.join(self.stack)})")
-        label, raw = read_definition(value)
+        try:
+            label, raw = read_definition(value)
+        except DefinitionError as exc:
+            raise DefinitionError(f"{where}.compound: {exc}") from exc
         inner = compile_definition(raw, self.params, label, stack=(*self.stack, value))
         rename = {spec.name: (name if spec.name == inner.root else f"{name}/{spec.name}") for spec in inner.nodes}
         for spec in inner.nodes[:-1]:
