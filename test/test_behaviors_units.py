@@ -647,3 +647,19 @@ def test_malformed_radio_deliveries_are_dropped_and_counted() -> None:
     obs.rx_robot, obs.rx_packets = np.array([0]), np.zeros((1, 4), dtype=np.uint8)
     st.update(obs, np.zeros(1), np.zeros(1))
     assert st.counters.malformed_rx == 2
+
+
+def test_night_time_condition_and_clock_events_per_robot() -> None:
+    p = build(BehaviorParams, {"clock": {"day_length": 1.0, "night_length": 0.5}})
+    ctl = make_controller("learned", 2, params=p, rng=np.random.default_rng(0))
+    ctl.select(np.array([3, 3]))
+    night, asleep, woke_home, woke_away = [], [], [], []
+    for k in range(16):
+        ctl.step(observation(2, 0.1 * k, pose=[[0.6, 0.6, 0.0], [3.0, 3.0, 0.0]], new=k == 0))
+        night.append(bool(ctl.condition_values["night-time?"][0]))
+        asleep.append(bool(ctl.events[0, EVENTS.index("fell-asleep")]))
+        woke_home.append(bool(ctl.events[0, EVENTS.index("woke-up-at-home")]))
+        woke_away.append(bool(ctl.events[1, EVENTS.index("woke-up-away-from-home")]))
+    assert night == [False] * 10 + [True] * 5 + [False]
+    assert asleep.index(True) == 10 and sum(asleep) == 1
+    assert woke_home.index(True) == 15 and woke_away.index(True) == 15
