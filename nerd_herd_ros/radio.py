@@ -145,9 +145,11 @@ class NeighborTable:
         if rx_packets.shape[0] == 0:
             return
         dec = decode(rx_packets)
-        ok = dec.valid & (dec.ids <= self.max_id)
         rx_robot = np.asarray(rx_robot, dtype=np.int64)
-        ok &= dec.ids != self.own_ids[rx_robot]
+        n = self.own_ids.shape[0]
+        # A delivery to a receiver row this table does not hold is as bad as a garbled packet.
+        ok = dec.valid & (dec.ids <= self.max_id) & (rx_robot >= 0) & (rx_robot < n)
+        ok &= dec.ids != self.own_ids[np.clip(rx_robot, 0, max(n - 1, 0))]
         self.rejected += int((~ok).sum())
         self.accepted += int(ok.sum())
         r, s = rx_robot[ok], dec.ids[ok]

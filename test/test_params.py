@@ -116,3 +116,10 @@ def test_neighbor_table_rejects_and_forgets() -> None:
     assert table.fresh(1.0)[0].tolist() == [False, True, True, False, False]
     assert table.fresh(3.0)[0].tolist() == [False] * 5
     assert np.allclose(table.xy[0, 2], [2.0, 2.0])
+
+
+def test_neighbor_table_rejects_unknown_receivers() -> None:
+    table = NeighborTable(own_ids=np.array([0, 1]), max_id=4, stale_after=2.0)
+    pk = encode(np.array([2, 3]), np.ones((2, 2)), np.zeros(2))
+    table.update(0.0, np.array([5, -1]), pk)
+    assert table.rejected == 2 and table.accepted == 0
