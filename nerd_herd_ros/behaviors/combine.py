@@ -81,9 +81,8 @@ class SumNode(Node):
             out.grip = np.where((out.grip == GRIP_NONE) & (m.grip != GRIP_NONE), m.grip, out.grip).astype(np.int8)
         for m in parts:
             assert m is not None
-            rows = m.direct & ~out.direct
-            if rows.any():
-                out.replace(rows, m, keep_grip=True, keep_hold=True)
+            if np.count_nonzero(m.direct):
+                out.replace(m.direct & ~out.direct, m, keep_grip=True, keep_hold=True)
         return out
 
 
@@ -106,7 +105,7 @@ class _ChoiceNode(Node):
         choice = self.choose(ctx)
         self.choice = np.where(self._held, self._held_choice, choice)
         for k, c in enumerate(self.options):
-            masks[c] |= mask & (self.choice == k)
+            np.logical_or(masks[c], mask & (self.choice == k), out=masks[c])
         for c in self.overrides:
             masks[c] |= mask
 
@@ -119,7 +118,8 @@ class _ChoiceNode(Node):
             o = outputs[c]
             assert o is not None
             # Avoidance overrides the choice, except a motor program under way (drop-puck backing off).
-            out.replace(o.active & ~out.hold, o, keep_grip=True, keep_hold=True)
+            if np.count_nonzero(o.active):
+                out.replace(o.active & ~out.hold, o, keep_grip=True, keep_hold=True)
         return out
 
 
@@ -138,10 +138,10 @@ class SwitchNode(_ChoiceNode):
 
     def code(self, conditions: dict[str, np.ndarray], n: int) -> np.ndarray:
         """Row of the table per robot: the conditions as binary digits, first condition most significant."""
-        if not self.conditions:
-            return np.zeros(n, dtype=np.int64)
-        bits = np.column_stack([conditions[c] for c in self.conditions]).astype(np.int64)
-        return bits @ self._bits
+        code = np.zeros(n, dtype=np.int64)
+        for c, b in zip(self.conditions, self._bits.tolist(), strict=True):
+            code[conditions[c]] += b  # distinct powers of two: the same integers as bits @ self._bits
+        return code
 
     def choose(self, ctx: Context) -> np.ndarray:
         if self._t0 is None:
@@ -192,13 +192,15 @@ class Graph:
         n = ctx.n
         masks = [np.zeros(n, dtype=bool) for _ in self.nodes]
         masks[self.root][:] = True
+        used = [False] * len(self.nodes)
         for node in reversed(self.nodes):
-            if masks[node.index].any():
+            if np.count_nonzero(masks[node.index]):
+                used[node.index] = True
                 node.route(ctx, masks[node.index], masks)
         outputs: list[Motion | None] = [None] * len(self.nodes)
         for node in self.nodes:
             mask = masks[node.index]
-            outputs[node.index] = node.evaluate(ctx, mask, outputs) if mask.any() else Motion.idle(n, node.index)
+            outputs[node.index] = node.evaluate(ctx, mask, outputs) if used[node.index] else Motion.idle(n, node.index)
         self.outputs = outputs
         out = outputs[self.root]
         assert out is not None

@@ -21,6 +21,8 @@ alone?               no other robot is known (nothing fresh heard on the radio)
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+
 import numpy as np
 
 from nerd_herd_ros.behaviors.following import leader
@@ -68,35 +70,84 @@ def nearest_distance(nb: Neighbors, known: np.ndarray) -> np.ndarray:
     return np.where(known, d, np.nan)
 
 
-def evaluate(state: RobotState, params: BehaviorParams) -> dict[str, np.ndarray]:
-    """All predicates of :data:`CONDITIONS` for this tick."""
+class Conditions(Mapping[str, np.ndarray]):
+    """One tick's predicates by name; the ones that need the radio neighbours are computed on first access.
+
+    Cheap predicates (sensors, clock, own estimate) are computed at once.  The
+    neighbour predicates (crowded?, behind-kin?, near-intruder?, alone?) are
+    computed from a snapshot of this tick's inputs when first read, so a task
+    whose definition never reads them does not pay for them; a value is the
+    same whenever it is read.
+    """
+
+    def __init__(self, values: dict[str, np.ndarray], nb: Neighbors, heading: np.ndarray, holding: np.ndarray,
+                 known: np.ndarray, params: BehaviorParams) -> None:
+        self._values = values
+        self._nb = nb
+        self._heading = heading
+        self._holding = holding
+        self._known = known
+        self._params = params
+        self._nearest: np.ndarray | None = None
+
+    def nearest_distance(self) -> np.ndarray:
+        """:func:`nearest_distance` of this tick (shared by near-intruder? and the controller)."""
+        if self._nearest is None:
+            self._nearest = nearest_distance(self._nb, self._known)
+        return self._nearest
+
+    def _compute(self, name: str) -> np.ndarray:
+        c = self._params.conditions
+        nb = self._nb
+        if name == "crowded?":
+            return (nb.known & (nb.dist <= c.crowded_radius)).sum(axis=1) >= c.crowded_count
+        if name == "behind-kin?":
+            idx, _ = leader(nb, self._heading, self._holding, c.behind_kin_range, c.behind_kin_angle)
+            return idx >= 0
+        if name == "near-intruder?":
+            with np.errstate(invalid="ignore"):
+                return self.nearest_distance() <= c.intruder_radius  # nan (own position unknown) compares False
+        if name == "alone?":
+            return ~nb.known.any(axis=1)
+        raise KeyError(name)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        v = self._values.get(name)
+        if v is None:
+            v = self._values[name] = self._compute(name)
+        return v
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(CONDITIONS)
+
+    def __len__(self) -> int:
+        return len(CONDITIONS)
+
+    def __contains__(self, name: object) -> bool:
+        return name in CONDITIONS
+
+
+def evaluate(state: RobotState, params: BehaviorParams) -> Conditions:
+    """All predicates of :data:`CONDITIONS` for this tick (the neighbour ones on first access)."""
     sensors = state.sensors
     if sensors is None:
         raise RuntimeError("conditions.evaluate() before the first RobotState.update()")
-    c = params.conditions
-    nb = state.neighbors
     known = state.position_known
-    holding = sensors.holding
-    crowd = (nb.known & (nb.dist <= c.crowded_radius)).sum(axis=1) >= c.crowded_count
-    idx, _ = leader(nb, state.heading, holding, c.behind_kin_range, c.behind_kin_angle)
-    with np.errstate(invalid="ignore"):
-        near = nearest_distance(nb, known) <= c.intruder_radius  # nan (own position unknown) compares False
+    holding = sensors.holding.copy()
     left, right, _ = obstacle_sides(sensors, params.avoid.ir_threshold)
-    return {
+    beam = sensors.beam
+    values = {
         "at-home?": at_home(state.xy, known, params.home),
-        "have-puck?": holding.copy(),
-        "crowded?": crowd,
-        "behind-kin?": idx >= 0,
-        "sense-puck?": sensors.beam[:, BEAM_JAW] | (sensors.beam[:, BEAM_THROAT] & ~holding),
-        "near-intruder?": near,
+        "have-puck?": holding,
+        "sense-puck?": beam[:, BEAM_JAW] | (beam[:, BEAM_THROAT] & ~holding),
         "night-time?": state.night.copy(),
         "ground-lost?": ~sensors.ground.all(axis=1),
         "obstacle-near?": left | right,
         "position-known?": known.copy(),
-        "alone?": ~nb.known.any(axis=1),
     }
+    return Conditions(values, state.neighbors, state.heading.copy(), holding, known, params)
 
 
-def as_matrix(conditions: dict[str, np.ndarray]) -> np.ndarray:
+def as_matrix(conditions: Mapping[str, np.ndarray]) -> np.ndarray:
     """``(n, len(CONDITIONS))`` bool in :data:`CONDITIONS` order."""
     return np.column_stack([conditions[name] for name in CONDITIONS])

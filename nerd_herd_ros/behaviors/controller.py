@@ -80,17 +80,43 @@ class Controller:
         self._w = np.zeros(n)
         self._was_holding = np.zeros(n, dtype=bool)
         self.active_index = np.full(n, -1, dtype=np.int64)
-        self.conditions = np.zeros((n, len(cond.CONDITIONS)), dtype=bool)
-        self.condition_values: dict[str, np.ndarray] = {}
+        self._conditions: np.ndarray | None = np.zeros((n, len(cond.CONDITIONS)), dtype=bool)
+        self.condition_values: Mapping[str, np.ndarray] = {}
         self.events = np.zeros((n, len(ev.EVENTS)), dtype=bool)
-        self.home_distance = np.full(n, np.nan)
-        self.intruder_distance = np.full(n, np.nan)
+        self._home_distance: np.ndarray | None = np.full(n, np.nan)
+        self._home_inputs: tuple[np.ndarray, np.ndarray] | None = None
+        self._intruder_distance: np.ndarray | None = np.full(n, np.nan)
         self.output: Motion = Motion.idle(n)
         self.ticks = 0
 
     # -- names ----------------------------------------------------------------------------------------
     condition_names: tuple[str, ...] = cond.CONDITIONS
     event_names: tuple[str, ...] = ev.EVENTS
+
+    # -- per-tick introspection, computed on first access ------------------------------------------------
+    @property
+    def conditions(self) -> np.ndarray:
+        """``(n, len(CONDITIONS))`` bool: the condition predicates of the last tick, in :data:`CONDITIONS` order."""
+        if self._conditions is None:
+            self._conditions = cond.as_matrix(self.condition_values)
+        return self._conditions
+
+    @property
+    def home_distance(self) -> np.ndarray:
+        """Estimated distance to p_home per robot in the last tick (``nan`` where the position is unknown)."""
+        if self._home_distance is None:
+            assert self._home_inputs is not None
+            self._home_distance = cond.home_distance(*self._home_inputs, self.params)
+        return self._home_distance
+
+    @property
+    def intruder_distance(self) -> np.ndarray:
+        """Distance to the nearest known robot in the last tick (``inf`` none known, ``nan`` own position unknown)."""
+        if self._intruder_distance is None:
+            values = self.condition_values
+            assert isinstance(values, cond.Conditions)
+            self._intruder_distance = values.nearest_distance()
+        return self._intruder_distance
 
     @property
     def active_behavior(self) -> list[str]:
@@ -126,9 +152,10 @@ class Controller:
         self.output = out
         self.active_index = out.source.copy()
         self.condition_values = values
-        self.conditions = cond.as_matrix(values)
-        self.home_distance = cond.home_distance(st.xy, st.position_known, self.params)
-        self.intruder_distance = cond.nearest_distance(st.neighbors, st.position_known)
+        self._conditions = None
+        self._home_distance = None
+        self._home_inputs = (st.xy.copy(), st.position_known)
+        self._intruder_distance = None
         self.ticks += 1
         return Command(v=v.copy(), w=w.copy(), grip=grip, tx=tx, tx_packets=packets)
 

@@ -54,24 +54,24 @@ class Motion:
     @classmethod
     def idle(cls, n: int, source: int = -1) -> Motion:
         """No opinion for any robot."""
-        z = np.zeros(n)
+        grip, src = _templates(n, source)
         f = np.zeros(n, dtype=bool)
         return cls(
             vec=np.zeros((n, 2)),
             active=f,
-            direct=f.copy(),
-            v=z,
-            w=z.copy(),
-            grip=np.full(n, GRIP_NONE, dtype=np.int8),
-            hold=f.copy(),
-            source=np.full(n, source, dtype=np.int64),
+            direct=np.zeros(n, dtype=bool),
+            v=np.zeros(n),
+            w=np.zeros(n),
+            grip=grip.copy(),
+            hold=np.zeros(n, dtype=bool),
+            source=src.copy(),
         )
 
     @classmethod
     def vector(cls, vec: np.ndarray, active: np.ndarray, source: int = -1) -> Motion:
         """A vector output, zero where not active."""
         m = cls.idle(vec.shape[0], source)
-        m.active = np.asarray(active, dtype=bool).copy()
+        m.active = np.array(active, dtype=bool)
         m.vec = np.where(m.active[:, None] & np.isfinite(vec), vec, 0.0)
         return m
 
@@ -85,6 +85,8 @@ class Motion:
 
     def set_direct(self, rows: np.ndarray, v: np.ndarray | float, w: np.ndarray | float) -> None:
         """Make ``rows`` (bool mask) direct (v, w) commands."""
+        if not np.count_nonzero(rows):
+            return
         self.direct = self.direct | rows
         self.active = self.active | rows
         self.v = np.where(rows, v, self.v)
@@ -93,7 +95,20 @@ class Motion:
 
     def replace(self, rows: np.ndarray, other: Motion, keep_grip: bool = False, keep_hold: bool = False) -> None:
         """Take ``other``'s rows where ``rows`` (bool mask)."""
-        if not rows.any():
+        k = np.count_nonzero(rows)
+        if not k:
+            return
+        if k == rows.shape[0]:  # every row: plain copies (what np.where would give)
+            self.vec = other.vec.copy()
+            self.active = other.active.copy()
+            self.direct = other.direct.copy()
+            self.v = other.v.copy()
+            self.w = other.w.copy()
+            self.source = other.source.copy()
+            if not keep_grip:
+                self.grip = other.grip.astype(np.int8)
+            if not keep_hold:
+                self.hold = other.hold.copy()
             return
         self.vec = np.where(rows[:, None], other.vec, self.vec)
         self.active = np.where(rows, other.active, self.active)
@@ -107,22 +122,44 @@ class Motion:
             self.hold = np.where(rows, other.hold, self.hold)
 
 
+_TEMPLATES: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _templates(n: int, source: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only ``grip`` (all GRIP_NONE) and ``source`` rows for :meth:`Motion.idle` (copied, never shared)."""
+    key = (n, source)
+    t = _TEMPLATES.get(key)
+    if t is None:
+        grip = np.full(n, GRIP_NONE, dtype=np.int8)
+        src = np.full(n, source, dtype=np.int64)
+        grip.flags.writeable = False
+        src.flags.writeable = False
+        if len(_TEMPLATES) > 4096:
+            _TEMPLATES.clear()
+        t = _TEMPLATES[key] = (grip, src)
+    return t
+
+
 def select(outputs: Sequence[Motion], choice: np.ndarray, n: int, source: int = -1) -> Motion:
     """Row ``i`` of ``outputs[choice[i]]`` (rows with ``choice < 0`` idle)."""
     out = Motion.idle(n, source)
     for k, m in enumerate(outputs):
-        rows = choice == k
-        if rows.any():
-            out.replace(rows, m)
+        out.replace(choice == k, m)
     return out
 
 
 def heading_vector(heading: np.ndarray, speed: np.ndarray | float, turn: np.ndarray | float = 0.0) -> np.ndarray:
     """``speed (cos(θ+u), sin(θ+u))`` ``(n, 2)``: an egocentric rule as a world vector."""
-    a = heading + turn
+    a = np.asarray(heading + turn)
     s = np.asarray(speed, dtype=float)
-    return np.column_stack([s * np.cos(a), s * np.sin(a)]) if s.ndim else s * np.column_stack(
-        [np.cos(a), np.sin(a)])
+    out = np.empty((a.shape[0], 2))
+    if s.ndim:
+        out[:, 0] = s * np.cos(a)
+        out[:, 1] = s * np.sin(a)
+        return out
+    np.cos(a, out=out[:, 0])
+    np.sin(a, out=out[:, 1])
+    return s * out
 
 
 def toward(rel: np.ndarray, speed: float | np.ndarray) -> np.ndarray:
@@ -147,7 +184,7 @@ def to_command(vec: np.ndarray, heading: np.ndarray, params: MotionParams) -> tu
     speed = np.hypot(vec[:, 0], vec[:, 1])
     err = wrap(np.arctan2(vec[:, 1], vec[:, 0]) - heading)
     moving = speed >= params.min_speed
-    w = np.clip(params.turn_gain * err, -params.max_turn_rate, params.max_turn_rate)
+    w = np.minimum(np.maximum(params.turn_gain * err, -params.max_turn_rate), params.max_turn_rate)  # = np.clip
     v = np.where(np.abs(err) < params.reverse_angle, np.minimum(speed, params.max_speed) * np.cos(err), 0.0)
     v = np.maximum(v, 0.0)
     return np.where(moving, v, 0.0), np.where(moving, w, 0.0)
