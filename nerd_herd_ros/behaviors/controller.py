@@ -165,8 +165,9 @@ class Controller:
         v = np.where(out.direct, out.v, np.where(out.active, v_vec, 0.0))
         w = np.where(out.direct, out.w, np.where(out.active, w_vec, 0.0))
         ok = np.isfinite(v) & np.isfinite(w)
-        v = np.clip(np.where(ok, v, 0.0), -m.max_speed, m.max_speed)
-        w = np.clip(np.where(ok, w, 0.0), -m.max_turn_rate, m.max_turn_rate)
+        # np.minimum(np.maximum(...)) is np.clip without its Python overhead (the same values)
+        v = np.minimum(np.maximum(np.where(ok, v, 0.0), -m.max_speed), m.max_speed)
+        w = np.minimum(np.maximum(np.where(ok, w, 0.0), -m.max_turn_rate), m.max_turn_rate)
         return v, w
 
     def _gripper(self, out: Motion) -> np.ndarray:

@@ -58,11 +58,21 @@ class Neighbors:
     memo: dict = field(default_factory=dict, init=False, repr=False)  # per-tick results shared by behaviors
 
     @classmethod
-    def from_table(cls, table: NeighborTable, t: float, own_xy: np.ndarray, own_known: np.ndarray) -> Neighbors:
-        fresh = table.fresh(t)
-        cols = np.flatnonzero(fresh.any(axis=0))
+    def from_table(cls, table: NeighborTable, t: float, own_xy: np.ndarray, own_known: np.ndarray,
+                   candidates: np.ndarray | None = None) -> Neighbors:
+        """The fresh entries of ``table``; ``candidates`` (sorted sender ids) may list every column that was
+        ever stored, so the rest of the dense table need not be looked at (the result is the same)."""
+        if candidates is None:
+            fresh = table.fresh(t)
+            cols = np.flatnonzero(fresh.any(axis=0))
+            fresh = fresh[:, cols]
+        else:
+            fresh = (t - table.t_rx[:, candidates]) <= table.stale_after  # == table.fresh(t)[:, candidates]
+            sel = fresh.any(axis=0)
+            cols = candidates[sel]
+            fresh = fresh[:, sel]
         xy = table.xy[:, cols]
-        known = fresh[:, cols] & own_known[:, None]
+        known = fresh & own_known[:, None]
         rel = np.where(known[:, :, None], xy - own_xy[:, None, :], np.nan)
         dist = np.where(known, np.hypot(rel[..., 0], rel[..., 1]), np.inf)
         return cls(

@@ -25,7 +25,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,6 +59,7 @@ class SensorView:
     beam: np.ndarray
     ground: np.ndarray
     holding: np.ndarray
+    memo: dict = field(default_factory=dict, repr=False, compare=False)  # per-tick results shared by behaviors
 
 
 class RobotState:
@@ -74,6 +75,10 @@ class RobotState:
         self.n = n
         self.params = params
         self.table = NeighborTable(self.ids, params.radio.max_robot_id, params.radio.neighbor_timeout)
+        # Sender ids any delivered packet claimed (a superset of the table's stored columns; the others
+        # were never heard, so never fresh): Neighbors.from_table looks at these columns only.
+        self._claimed = np.zeros(params.radio.max_robot_id + 1, dtype=bool)
+        self._candidates = np.zeros(0, dtype=np.int64)
         self.clock = CircadianClock(n, params.clock, rng)
         self.xy = np.full((n, 2), np.nan)
         self.heading = np.zeros(n)
@@ -117,7 +122,7 @@ class RobotState:
         self._receive(t, obs)
         self.clock.update(t)
         self._known = np.isfinite(self.xy).all(axis=1) & (self.fix_age <= p.position.timeout)
-        self.neighbors = Neighbors.from_table(self.table, t, self.xy, self._known)
+        self.neighbors = Neighbors.from_table(self.table, t, self.xy, self._known, self._candidates)
 
     def _receive(self, t: float, obs: Observation) -> None:
         rx = np.asarray(obs.rx_robot, dtype=np.int64).reshape(-1)
@@ -132,6 +137,11 @@ class RobotState:
             self.counters.malformed_rx += int((~ok).sum())
             rx, packets = rx[ok], packets[ok]
         self.table.update(t, rx, packets)
+        claimed = packets[:, 1].astype(np.int64) | (packets[:, 2].astype(np.int64) << 8)  # sender id, uint16 LE
+        claimed = claimed[claimed < self._claimed.shape[0]]
+        if not self._claimed[claimed].all():
+            self._claimed[claimed] = True
+            self._candidates = np.flatnonzero(self._claimed).astype(np.int64)
 
     def _dead_reckon(self, v: np.ndarray, w: np.ndarray, dt: float) -> None:
         mid = self.heading + 0.5 * w * dt

@@ -37,10 +37,18 @@ MODE_NAMES = ("free", "turn", "backup", "wait")
 
 
 def obstacle_sides(s: SensorView, ir_threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Obstacle on the left, on the right, and behind ``(n,)`` from IRs, bumpers and fork tips."""
+    """Obstacle on the left, on the right, and behind ``(n,)`` from IRs, bumpers and fork tips.
+
+    Computed once per tick and threshold (kept on the sensor view); the arrays are shared, do not modify them.
+    """
+    key = ("sides", float(ir_threshold))
+    hit = s.memo.get(key)
+    if hit is not None:
+        return hit
     left = (s.ir[:, 0] < ir_threshold) | s.bump[:, BUMP_LEFT] | s.fork_tip[:, TIP_LEFT]
     right = (s.ir[:, 1] < ir_threshold) | s.bump[:, BUMP_RIGHT] | s.fork_tip[:, TIP_RIGHT]
     rear = s.bump[:, BUMP_REAR_LEFT] | s.bump[:, BUMP_REAR_RIGHT]
+    s.memo[key] = (left, right, rear)
     return left, right, rear
 
 
@@ -101,7 +109,7 @@ class AvoidEverythingElse(Behavior):
         a = self.params.avoid
         dt = ctx.dt
         left, right, rear = obstacle_sides(ctx.sensors, a.ir_threshold)
-        if not (left.any() or right.any()) and not (self.mode != FREE).any():
+        if not (np.count_nonzero(left) or np.count_nonzero(right) or np.count_nonzero(self.mode)):  # FREE == 0
             # Nothing sensed and no program under way: only the clear-time bookkeeping.
             self.clear_time = np.where(rows, self.clear_time + dt, self.clear_time)
             self.streak_count = np.where(rows & (self.clear_time > a.streak_reset), 0, self.streak_count)
@@ -150,8 +158,9 @@ class AvoidEverythingElse(Behavior):
         streak_count = np.where(clear_time > a.streak_reset, 0, streak_count)
 
         # 3. Output.
-        v = np.select([mode == TURN, mode == BACKUP], [a.turn_speed, -a.backup_speed], 0.0)
-        w = np.where(mode == TURN, sign * a.turn_rate, 0.0)
+        turning = mode == TURN
+        v = np.where(turning, a.turn_speed, np.where(mode == BACKUP, -a.backup_speed, 0.0))  # = np.select
+        w = np.where(turning, sign * a.turn_rate, 0.0)
         out = Motion.idle(ctx.n, self.source)
         out.set_direct(mode != FREE, v, w)
 
