@@ -14,6 +14,10 @@ from .base import Experiment
 
 #: ``nerd_herd experiment <name>`` -> the class implementing it.
 EXPERIMENTS: dict[str, str] = {
+    "following": "nerd_herd_ros.experiments.following:FollowingExperiment",
+    "dispersion": "nerd_herd_ros.experiments.dispersion:DispersionExperiment",
+    "aggregation": "nerd_herd_ros.experiments.aggregation:AggregationExperiment",
+    "homing": "nerd_herd_ros.experiments.homing:HomingExperiment",
     "learning": "nerd_herd_ros.experiments.learning:LearningExperiment",
 }
 

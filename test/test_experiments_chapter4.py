@@ -1,0 +1,253 @@
+"""The chapter 4 experiments (following, dispersion, aggregation, homing) on tiny protocols.
+
+Each experiment runs through the runner with 2 trials per cell, short caps and
+few robots; the checks are on the shape and sanity of the outputs (files,
+CSV columns, summary keys, values in range), not on the thesis's numbers.
+A few direct tests cover the helpers the measures rest on.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nerd_herd_ros.experiments import chapter4_common as c4
+from nerd_herd_ros.experiments import registry, run
+from nerd_herd_ros.experiments.dispersion import OuterLayerFirst, packed_poses
+from nerd_herd_ros.experiments.following import following_now, queue_poses
+from nerd_herd_ros.experiments.homing import entry_distance
+
+# tiny samples can be nearly constant: scipy's t-test warns about the precision of their variance
+pytestmark = pytest.mark.filterwarnings("ignore:Precision loss occurred:RuntimeWarning")
+
+VERDICTS = ("reproduced", "partly reproduced", "differs")
+TINY: dict[str, dict] = {
+    "following": dict(trials=2, robots=3, duration=20.0),
+    "dispersion": dict(trials=2, robots=5, duration=30.0),
+    "aggregation": dict(trials=2, robots=5, duration=30.0),
+    "homing": dict(trials=2, robots=3, duration=30.0),
+}
+FIGURES = {
+    "following": ["figure_4_16_17.png"],
+    "dispersion": ["figure_4_19.png", "algorithms.png", "figure_4_20.png", "figure_4_21.png"],
+    "aggregation": ["figure_4_18.png", "aggregation_time.png"],
+    "homing": ["homing_interference.png", "figure_4_10_11.png"],
+}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    out = tmp_path_factory.mktemp("chapter4")
+    return {name: run(registry.get(name), out=out, seed=3, jobs=2, progress=False, echo=False, **kw)
+            for name, kw in TINY.items()}
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    return list(csv.DictReader(io.StringIO(path.read_text())))
+
+
+def _f(text: str) -> float:
+    return math.nan if text == "" else float(text)
+
+
+@pytest.mark.parametrize("name", list(TINY))
+def test_registered_and_files(runs: dict, name: str) -> None:
+    assert name in registry.names()
+    d = runs[name].out_dir
+    for f in ("results.csv", "trials.jsonl", "config.json", "section.md", "summary.json", *FIGURES[name]):
+        assert (d / f).is_file(), f
+    for f in FIGURES[name]:
+        data = (d / f).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) < 300_000, f
+    s = json.loads((d / "summary.json").read_text())
+    assert s["experiment"] == name and s["verdict"] in VERDICTS
+    assert s["protocol"]["trials"] == 2 and "timing" in s
+    section = (d / "section.md").read_text()
+    assert section.startswith(f"## {name}:") and "**Verdict:" in section and "{figdir}" not in section
+    for f in FIGURES[name]:
+        assert f"]({f})" in section, f
+    rows = _csv(d / "results.csv")
+    lines = (d / "trials.jsonl").read_text().splitlines()
+    assert len(rows) == len(lines) == len(runs[name].rows)
+    assert all(int(r["trial"]) in (0, 1) for r in rows)
+
+
+def test_following_outputs(runs: dict) -> None:
+    r = runs["following"]
+    rows = _csv(r.out_dir / "results.csv")
+    assert sorted({int(x["robots"]) for x in rows}) == [2, 3] and len(rows) == 4
+    for x in rows:
+        n = int(x["robots"])
+        assert int(x["pairs"]) == n - 1
+        assert 0.0 <= float(x["queue_intact_s"]) <= float(x["mean_pair_duration_s"]) <= 20.0 + 1e-9
+        assert 0 <= int(x["censored_pairs"]) <= n - 1
+        assert float(x["trial_end_s"]) <= 20.0 + 1e-9
+    for row in r.rows:
+        assert len(row["pair_duration_s"]) == len(row["pair_censored"]) == row["robots"] - 1
+    h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
+    assert set(h["per_size"]) == {"2", "3"}
+    assert {"welch_trial_means", "logrank_pairs", "relative_difference", "ratio"} <= set(h["tests"])
+    assert 0.0 <= h["per_size"]["2"]["censored_share"] <= 1.0
+
+
+def test_dispersion_outputs(runs: dict) -> None:
+    r = runs["dispersion"]
+    rows = _csv(r.out_dir / "results.csv")
+    cells = {(x["start"], int(x["robots"]), x["algorithm"], x["mode"]) for x in rows}
+    # 2 starts x 2 sizes x (hom, hier, two-nearest, potential) + 2 total-knowledge cells
+    assert len(cells) == 18 and len(rows) == 36
+    assert {c[2] for c in cells} == {"centroid", "neighbor", "potential", "optimal"}
+    assert all(c[0] == "packed" for c in cells if c[2] == "optimal")
+    for x in rows:
+        assert x["dispersed"] in ("true", "false")
+        assert float(x["moves_per_agent"]) >= 0.0 and float(x["moves_max"]) >= float(x["moves_per_agent"]) - 1e-9
+        assert float(x["active_s_per_agent"]) <= 30.0 + 1e-9
+        t = _f(x["time_s"])
+        assert (x["dispersed"] == "true") == math.isfinite(t)
+        if x["dispersed"] == "true":
+            assert 0.0 <= t <= 30.0 and float(x["final_min_distance"]) > 0.75
+        if x["start"] == "packed":
+            assert float(x["initial_min_distance"]) == pytest.approx(0.36, abs=1e-6)
+    h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
+    for key in ("moves_per_agent", "homogeneous_vs_hierarchical", "random_vs_packed", "algorithms",
+                "total_knowledge", "constant_factor", "claims"):
+        assert key in h, key
+    assert len(h["homogeneous_vs_hierarchical"]) == 4
+    for c in h["homogeneous_vs_hierarchical"]:
+        assert c["p_holm"] is None or c["p_holm"] >= (c["p_value"] or 0.0) - 1e-12
+
+
+def test_aggregation_outputs(runs: dict) -> None:
+    r = runs["aggregation"]
+    rows = _csv(r.out_dir / "results.csv")
+    assert {(int(x["robots"]), x["mode"]) for x in rows} == {
+        (n, m) for n in (3, 5) for m in ("homogeneous", "hierarchical")}
+    assert len(rows) == 8
+    for x in rows:
+        n = int(x["robots"])
+        assert 1 <= int(x["groups_end"]) <= n and 1 <= int(x["groups_start"]) <= n
+        for term in ("few", "single"):
+            assert (x[f"{term}_reached"] == "true") == math.isfinite(_f(x[f"{term}_time_s"]))
+            assert float(x[f"{term}_moves_per_agent"]) >= 0.0
+        if x["single_reached"] == "true":
+            # a single aggregate is a state of few groups: reached no later, with no more moves
+            assert int(x["groups_end"]) == 1 and x["few_reached"] == "true"
+            assert float(x["few_time_s"]) <= float(x["single_time_s"])
+            assert float(x["few_moves_per_agent"]) <= float(x["single_moves_per_agent"]) + 1e-9
+    h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
+    assert {"moves_per_agent", "homogeneous_vs_hierarchical", "single_vs_few", "growth_with_size", "claims",
+            "start_nearest_m"} <= set(h)
+    assert len(h["homogeneous_vs_hierarchical"]) == 4
+
+
+def test_homing_outputs(runs: dict) -> None:
+    r = runs["homing"]
+    rows = _csv(r.out_dir / "results.csv")
+    assert sorted({int(x["robots"]) for x in rows}) == [1, 3]
+    for x in rows:
+        assert 0.0 <= float(x["arrived_share"]) <= 1.0 and 0.0 <= float(x["home_share_end"]) <= 1.0
+        pr = _f(x["path_ratio_mean"])
+        assert math.isnan(pr) or pr >= 0.99  # a path is never shorter than the straight line (1 cm slack)
+        assert float(x["blocked_s_per_robot"]) <= 30.0 + 1e-9
+        assert (x["all_home"] == "true") == math.isfinite(_f(x["time_all_home_s"]))
+    for row in r.rows:
+        assert len(row["arrival"]) == len(row["path_ratio"]) == row["robots"]
+        assert len(row["trail"][0]) == row["robots"]
+    h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
+    assert {"per_size", "trend", "smallest_vs_largest", "claims", "all_home_share"} <= set(h)
+
+
+def test_robots_caps_the_group_sizes() -> None:
+    exp = registry.get("dispersion")
+    cells = exp.cells(exp.protocol.replaced(robots=10))
+    assert sorted({c["robots"] for c in cells}) == [3, 5, 10]
+    with pytest.raises(ValueError):
+        exp.cells(exp.protocol.replaced(robots=2))
+
+
+def test_same_seed_same_results(tmp_path: Path) -> None:
+    kw = dict(trials=1, robots=2, duration=10.0, progress=False, echo=False, seed=11)
+    a = run(registry.get("following"), out=tmp_path / "a", jobs=1, **kw)
+    b = run(registry.get("following"), out=tmp_path / "b", jobs=2, **kw)
+    assert (a.out_dir / "results.csv").read_text() == (b.out_dir / "results.csv").read_text()
+
+
+# -- the helpers the measures rest on ----------------------------------------------------------------------
+@pytest.mark.parametrize("n", [3, 5, 10, 15, 20])
+def test_hex_cluster_is_packed(n: int) -> None:
+    xy = c4.hex_cluster(n, 0.36)
+    assert xy.shape == (n, 2)
+    d = c4.distances(xy)
+    assert d.min() == pytest.approx(0.36)
+    assert np.allclose(xy.mean(axis=0), 0.0)
+    # every robot touches at least two others (no stragglers)
+    assert ((d < 0.36 + 1e-6).sum(axis=1) >= 2).all()
+
+
+def test_state_predicates() -> None:
+    xy = np.array([[0.0, 0.0], [0.5, 0.0], [3.0, 0.0], [3.4, 0.0]])
+    assert c4.few_groups(xy, 0.6) and not c4.single_aggregate(xy, 0.6)
+    assert c4.group_count(xy, 0.6) == 2 and c4.group_count(xy, 3.0) == 1
+    assert not c4.dispersed(xy, 0.45) and c4.dispersed(xy[[0, 2]], 0.45)
+    assert not c4.few_groups(np.vstack([xy, [[9.0, 9.0]]]), 0.6)
+
+
+def test_holm_and_tests() -> None:
+    adj = c4.holm([0.01, 0.04, 0.03, math.nan])
+    assert adj[0] == pytest.approx(0.03) and adj[2] == pytest.approx(0.06) and adj[1] == pytest.approx(0.06)
+    assert math.isnan(adj[3])
+    t = c4.trend([1, 2, 3, 4, 5, 6], [1.0, 2.0, 2.5, 4.0, 5.0, 7.0])
+    assert t["rho"] == pytest.approx(1.0) and t["significant"]
+    k = c4.kruskal([[1.0, 2.0, 3.0], [1.5, 2.5, 3.5], [1.2, 2.2, 3.2]])
+    assert not k["significant"]
+    lr = c4.logrank([10.0, 20.0, 30.0], [False, False, True], [11.0, 19.0, 30.0], [False, False, True])
+    assert 0.0 <= lr["p_value"] <= 1.0 and not lr["significant"]
+    ratio = c4.ratio_ci([2.0, 2.2, 1.8], [1.0, 1.1, 0.9])
+    assert ratio["ratio"] == pytest.approx(2.0) and ratio["ci_low"] <= 2.0 <= ratio["ci_high"]
+
+
+def test_entry_distance() -> None:
+    box = (0.0, 0.0, 2.0, 2.0)
+    starts = np.array([[4.0, 1.0], [4.0, 4.0], [1.0, 1.5]])
+    d = entry_distance(starts, (1.0, 1.0), box)
+    assert d[0] == pytest.approx(2.0) and d[1] == pytest.approx(2 * math.sqrt(2)) and d[2] == 0.0
+
+
+def test_following_test_on_true_poses() -> None:
+    poses = queue_poses(3, 6.0, 0.55, 0.0)
+    assert poses[0, 0] > poses[1, 0] > poses[2, 0]
+    still = np.zeros((3, 3))
+    f, lead = np.array([1, 2]), np.array([0, 1])
+    assert following_now(poses, still, f, lead, 0.9, 0.5).all()
+    # the follower moving sideways no longer has its leader ahead of its motion
+    sideways = np.array([[0.0, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.0, 0.0]])
+    assert following_now(poses, sideways, f, lead, 0.9, 0.5).tolist() == [False, True]
+    far = poses.copy()
+    far[0, 0] += 1.0
+    assert following_now(far, still, f, lead, 0.9, 0.5).tolist() == [False, True]
+
+
+def test_total_knowledge_planner_disperses_a_packed_group() -> None:
+    from nerd_herd_ros.contract import Command
+    from nerd_herd_ros.radio import PACKET_LEN
+    from nerd_herd_ros.sim.simulator import Simulator
+
+    n = 5
+    sim = Simulator(c4.world(5.0, n))
+    sim.reset(0)
+    c4.place(sim, packed_poses(n, 5.0, 0.36, np.random.default_rng(0)))
+    planner = OuterLayerFirst(sim.ground_truth().poses, 0.75, 0.1, 0.36)
+    assert planner.scale == pytest.approx(0.85 / 0.36)
+    for _ in range(400):
+        cmd = Command.zeros(n, PACKET_LEN)
+        cmd.v, cmd.w = planner.command(sim.ground_truth().poses, sim.dt)
+        sim.step(cmd)
+        if c4.dispersed(sim.ground_truth().poses, 0.75):
+            break
+    assert c4.dispersed(sim.ground_truth().poses, 0.75)
