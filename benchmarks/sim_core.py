@@ -1,13 +1,24 @@
-"""Headless core speed: the simulator plus the safe-wandering controller, full sensing.
+"""Headless core speed: the simulator with full sensing, with and without the behavior controller.
 
-Prints one row per robot count: robots, steps per second, real-time factor.
+Prints one row per robot count: robots, steps per second and real-time factor
+of
+
+* ``sim``: the simulator (physics, forward IRs, break-beams, down IRs, bump
+  and fork switches, position fixes, radio broadcast of every robot at 1 Hz)
+  driven by a minimal reactive wanderer (forward; turn while an IR sees
+  something), i.e. the cost of the world; and
+* ``sim+ctrl``: the same world driven by the thesis's safe-wandering
+  controller (Algorithms 4.1-4.3, with radio kin recognition, the neighbour
+  table and dead reckoning), i.e. a complete headless run.
+
 The arena grows with the fleet so that the density stays that of 20 robots in
-the default 5 m x 5 m arena (about 1.25 m^2 per robot); 20 pucks in a pile.
+the default 5 m x 5 m arena (1.25 m^2 per robot); 20 pucks in a pile.
 
-    python benchmarks/sim_core.py [--counts 5 20 50 200 1000] [--seconds 30] [--repeats 3]
+    python benchmarks/sim_core.py [--counts 5 20 50 200 1000] [--seconds 20] [--repeats 3]
 
-Each row is the median over --repeats runs of --seconds simulated seconds
-(after a 2 s warm-up); the machine is shared, so compare rows of one run.
+Each figure is the median over --repeats runs of --seconds simulated seconds
+(a third of that above 200 robots) after a 2 s warm-up; the machine is shared,
+so compare rows of one run.
 """
 
 from __future__ import annotations
@@ -17,9 +28,13 @@ import math
 import statistics
 import time
 
+import numpy as np
+
 from nerd_herd_ros import rng as rngmod
 from nerd_herd_ros.behaviors.controller import make_controller
+from nerd_herd_ros.contract import Command
 from nerd_herd_ros.params import build
+from nerd_herd_ros.radio import PACKET_LEN, encode
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.simulator import Simulator
 
@@ -35,36 +50,64 @@ def world(n: int) -> SimConfig:
     })
 
 
-def run(n: int, seconds: float, seed: int) -> tuple[float, float]:
-    cfg = world(n)
-    sim = Simulator(cfg)
+class ReactiveWanderer:
+    """Forward at 0.15 m/s, turn left while either IR sees something; broadcast at 1 Hz, staggered."""
+
+    def __init__(self, n: int, dt: float) -> None:
+        self.ids = np.arange(n)
+        self.cmd = Command.zeros(n, PACKET_LEN)
+        self.cmd.v[:] = 0.15
+        self.every = int(round(1.0 / dt))
+        self.k = 0
+
+    def step(self, obs) -> Command:  # noqa: ANN001 - an Observation
+        c = self.cmd
+        c.w[:] = np.where(np.isfinite(obs.ir).any(axis=1), 1.0, 0.0)
+        due = (self.ids % self.every) == (self.k % self.every)
+        c.tx[:] = due & np.isfinite(obs.pose[:, 0])
+        if c.tx.any():
+            c.tx_packets[c.tx] = encode(self.ids[c.tx], obs.pose[c.tx, :2], np.zeros(int(c.tx.sum())))
+        self.k += 1
+        return c
+
+
+def run(n: int, seconds: float, seed: int, with_controller: bool) -> float:
+    """Steps per second of one run."""
+    sim = Simulator(world(n))
     obs = sim.reset(seed)
-    ctrl = make_controller("safe_wander", n, rng=rngmod.streams(seed)["controllers"])
-    warm = int(round(2.0 / sim.dt))
-    steps = int(round(seconds / sim.dt))
-    for _ in range(warm):
+    if with_controller:
+        # Radio ids are 16 bit; the robots' neighbour table must hold every id of a large fleet.
+        params = {"radio": {"max_robot_id": max(255, n - 1)}}
+        ctrl = make_controller("safe_wander", n, params=params, rng=rngmod.streams(seed)["controllers"])
+    else:
+        ctrl = ReactiveWanderer(n, sim.dt)
+    for _ in range(int(round(2.0 / sim.dt))):
         obs = sim.step(ctrl.step(obs))
+    steps = int(round(seconds / sim.dt))
     t0 = time.perf_counter()
     for _ in range(steps):
         obs = sim.step(ctrl.step(obs))
-    wall = time.perf_counter() - t0
-    sps = steps / wall
-    return sps, sps * sim.dt
+    return steps / (time.perf_counter() - t0)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--counts", type=int, nargs="+", default=[5, 20, 50, 200, 1000])
-    ap.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per run (default 30)")
+    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per run (default 20)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--no-controller", action="store_true", help="skip the sim+ctrl columns")
     args = ap.parse_args()
-    print(f"{'robots':>7} {'steps/s':>10} {'real-time':>10}")
+    dt = world(5).dt
+    print(f"{'robots':>7} {'sim steps/s':>12} {'sim':>9} {'sim+ctrl steps/s':>17} {'sim+ctrl':>9}")
     for n in args.counts:
-        runs = [run(n, args.seconds if n <= 200 else args.seconds / 3, args.seed + r) for r in range(args.repeats)]
-        sps = statistics.median(r[0] for r in runs)
-        rtf = statistics.median(r[1] for r in runs)
-        print(f"{n:>7} {sps:>10.1f} {rtf:>9.1f}x", flush=True)
+        secs = args.seconds if n <= 200 else args.seconds / 3
+        sim_sps = statistics.median(run(n, secs, args.seed + r, False) for r in range(args.repeats))
+        line = f"{n:>7} {sim_sps:>12.1f} {sim_sps * dt:>8.1f}x"
+        if not args.no_controller:
+            ctl_sps = statistics.median(run(n, secs, args.seed + r, True) for r in range(args.repeats))
+            line += f" {ctl_sps:>17.1f} {ctl_sps * dt:>8.1f}x"
+        print(line, flush=True)
 
 
 if __name__ == "__main__":
