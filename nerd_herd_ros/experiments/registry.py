@@ -18,7 +18,12 @@ EXPERIMENTS: dict[str, str] = {
     "dispersion": "nerd_herd_ros.experiments.dispersion:DispersionExperiment",
     "aggregation": "nerd_herd_ros.experiments.aggregation:AggregationExperiment",
     "homing": "nerd_herd_ros.experiments.homing:HomingExperiment",
+    "flocking": "nerd_herd_ros.experiments.flocking:FlockingExperiment",
+    "foraging": "nerd_herd_ros.experiments.foraging:ForagingExperiment",
+    "docking": "nerd_herd_ros.experiments.docking:DockingExperiment",
     "learning": "nerd_herd_ros.experiments.learning:LearningExperiment",
+    "density": "nerd_herd_ros.experiments.density:DensityExperiment",
+    "robustness": "nerd_herd_ros.experiments.robustness:RobustnessExperiment",
 }
 
 

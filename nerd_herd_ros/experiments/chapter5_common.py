@@ -1,0 +1,281 @@
+"""Shared pieces of the chapter 5 experiments (flocking, foraging, docking) and of density and robustness.
+
+Everything measured here comes from :meth:`Simulator.ground_truth`; the
+controllers only ever see observations.  What the framework's :mod:`.stats`
+does not have lives here too:
+
+* worlds: :func:`sim_config` (a nested mapping with overrides merged in),
+  :func:`noise_overrides` (the robustness sweep's radio / position / IR
+  settings as a nested mapping), :func:`start` (simulator, controller and
+  first observation of a seeded trial);
+* ground-truth predicates: :func:`in_box`, :func:`components` (groups of
+  robots linked by true distances below a threshold), :func:`pairwise`;
+* :func:`trend` (Spearman's rank correlation, two-sided), :func:`holm`
+  (Holm's step-down adjustment), :func:`summary` (plain dict for
+  ``summary.json``), :func:`cell` (``mean ± sd (CI)`` table cells);
+* small matplotlib (Agg) figure helpers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from . import stats
+
+# ------------------------------------------------------------------------------------------------ worlds
+
+
+def merge(base: Mapping[str, Any], extra: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Nested merge of two mappings (``extra`` wins; sub-mappings are merged, not replaced)."""
+    out: dict[str, Any] = {k: (merge(v, {}) if isinstance(v, Mapping) else v) for k, v in base.items()}
+    for key, value in (extra or {}).items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = merge(value, {}) if isinstance(value, Mapping) else value
+    return out
+
+
+#: Robustness sweep keys a trial config may carry -> (SimConfig section, field).
+NOISE_KEYS: dict[str, tuple[str, str]] = {
+    "radio_loss": ("radio", "loss"),
+    "position_noise": ("radio", "position_noise"),
+    "ir_noise": ("sensors", "ir_noise"),
+}
+
+
+def noise_overrides(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The SimConfig overrides of the robustness keys present (and not None) in ``config``."""
+    out: dict[str, Any] = {}
+    for key, (section, name) in NOISE_KEYS.items():
+        value = config.get(key)
+        if value is not None:
+            out.setdefault(section, {})[name] = float(value)
+    return out
+
+
+def sim_config(data: Mapping[str, Any], config: Mapping[str, Any] | None = None) -> Any:
+    """A validated :class:`SimConfig` from ``data`` with the robustness overrides of ``config``."""
+    from nerd_herd_ros.params import build
+    from nerd_herd_ros.sim.config import SimConfig
+
+    return build(SimConfig, merge(data, noise_overrides(config or {})))
+
+
+def start(task: str, cfg: Any, seed: int, params: Mapping[str, Any] | None = None,
+          definition: str | None = None) -> tuple[Any, Any, Any]:
+    """Simulator (reset with ``seed``), controller (rng from the ``controllers`` stream) and first observation."""
+    from nerd_herd_ros import rng as rngmod
+    from nerd_herd_ros.behaviors.controller import make_controller
+    from nerd_herd_ros.sim.simulator import Simulator
+
+    sim = Simulator(cfg)
+    obs = sim.reset(int(seed))
+    ctl = make_controller(task, cfg.robots.count, params=dict(params or {}),
+                          rng=rngmod.streams(int(seed))["controllers"], definition=definition)
+    return sim, ctl, obs
+
+
+def place(sim: Any, poses: np.ndarray) -> Any:
+    """Put every robot at ``poses`` ``(n, 3)`` (before the first step); the new observation."""
+    for i, (x, y, th) in enumerate(np.asarray(poses, dtype=float)):
+        sim.place_robot(i, float(x), float(y), float(th))
+    return sim.observe()
+
+
+def own_rng(seed: int, key: int) -> np.random.Generator:
+    """A generator for an experiment's own draws, independent of the simulator's streams."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(key),)))
+
+
+# ------------------------------------------------------------------------------------------------ measures
+
+
+def in_box(xy: np.ndarray, box: Sequence[float]) -> np.ndarray:
+    """``(n,)``: the points lie in the rectangle x0, y0, x1, y1 (inclusive)."""
+    x0, y0, x1, y1 = box
+    return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+
+
+def pairwise(xy: np.ndarray) -> np.ndarray:
+    """``(n, n)`` true centre distances, ``inf`` on the diagonal."""
+    xy = np.asarray(xy, dtype=float)[:, :2]
+    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    np.fill_diagonal(d, np.inf)
+    return d
+
+
+def components(xy: np.ndarray, link: float) -> int:
+    """Number of groups of robots connected by true centre distances below ``link``."""
+    from scipy.sparse.csgraph import connected_components
+
+    n = xy.shape[0]
+    if n <= 1:
+        return n
+    return int(connected_components(pairwise(xy) < link, directed=False)[0])
+
+
+def streaks(flags: Sequence[bool], dt: float) -> list[float]:
+    """Durations (s) of the runs of consecutive True in ``flags`` sampled every ``dt``."""
+    out, run = [], 0
+    for f in flags:
+        if f:
+            run += 1
+        elif run:
+            out.append(run * dt)
+            run = 0
+    if run:
+        out.append(run * dt)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ statistics
+
+
+def finite(values: Iterable[Any]) -> list[float]:
+    out = []
+    for v in values:
+        if v is None:
+            continue
+        f = float(v)
+        if math.isfinite(f):
+            out.append(f)
+    return out
+
+
+def summary(values: Iterable[Any]) -> dict[str, Any]:
+    """n, mean, std, 95 % CI, min and max of the finite values (plain dict for summary.json)."""
+    s = stats.summarize(finite(values))
+    return {"n": s.n, "mean": s.mean, "std": s.std, "ci95": [s.ci_low, s.ci_high], "min": s.min, "max": s.max}
+
+
+def cell(values: Iterable[Any], spec: str = ".1f") -> str:
+    """``mean ± sd (lo–hi)`` for a markdown table cell (95 % CI of the mean)."""
+    s = stats.summarize(finite(values))
+    if s.n == 0:
+        return "–"
+    if s.n < 2:
+        return f"{s.mean:{spec}} (n 1)"
+    return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
+
+
+def fmt(x: Any, spec: str = ".1f") -> str:
+    if x is None:
+        return "–"
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    return format(f, spec) if math.isfinite(f) else "–"
+
+
+def fmt_p(p: Any) -> str:
+    if p is None or not math.isfinite(float(p)):
+        return "n/a"
+    return "< 1e-4" if p < 1e-4 else f"{p:.2g}"
+
+
+def trend(x: Sequence[float], y: Sequence[float], alpha: float = stats.ALPHA) -> dict[str, Any]:
+    """Spearman's rank correlation of ``y`` with ``x``, two-sided (does ``y`` change with ``x``?)."""
+    from scipy import stats as st
+
+    xa = np.asarray(x, dtype=float)
+    ya = np.asarray(y, dtype=float)
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    if ok.sum() < 3 or np.ptp(xa[ok]) == 0 or np.ptp(ya[ok]) == 0:
+        return {"test": "spearman", "rho": math.nan, "p_value": math.nan, "significant": False, "n": int(ok.sum())}
+    r = st.spearmanr(xa[ok], ya[ok])
+    p = float(r.pvalue)
+    return {"test": "spearman", "rho": float(r.statistic), "p_value": p, "significant": bool(p < alpha),
+            "n": int(ok.sum())}
+
+
+def trend_text(t: Mapping[str, Any]) -> str:
+    sig = "significant" if t["significant"] else "not significant"
+    return f"Spearman ρ = {fmt(t['rho'], '+.2f')}, p = {fmt_p(t['p_value'])} (n {t['n']}), {sig} at α = 0.05"
+
+
+def holm(pvalues: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error rate); ``nan`` stays ``nan``."""
+    p = np.asarray(pvalues, dtype=float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    order = ok[np.argsort(p[ok])]
+    m = ok.size
+    running = 0.0
+    for rank, idx in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[idx]))
+        out[idx] = running
+    return out.tolist()
+
+
+def proportion_ci(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score 95 % interval of a proportion ``k / n``."""
+    if n <= 0:
+        return (math.nan, math.nan)
+    p = k / n
+    den = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, mid - half), min(1.0, mid + half))
+
+
+def fisher(k1: int, n1: int, k2: int, n2: int, alpha: float = stats.ALPHA) -> dict[str, Any]:
+    """Fisher's exact test (two-sided) that two success proportions differ."""
+    from scipy import stats as st
+
+    if min(n1, n2) <= 0:
+        return {"test": "fisher", "p_value": math.nan, "significant": False}
+    p = float(st.fisher_exact([[k1, n1 - k1], [k2, n2 - k2]]).pvalue)
+    return {"test": "fisher", "p_value": p, "significant": bool(p < alpha)}
+
+
+def select(rows: Sequence[Mapping[str, Any]], **where: Any) -> list[Mapping[str, Any]]:
+    """The rows whose columns equal every ``where`` value."""
+    return [r for r in rows if all(r.get(k) == v for k, v in where.items())]
+
+
+def column(rows: Sequence[Mapping[str, Any]], key: str) -> list[float]:
+    """``key`` of every row as floats (missing / ``None`` -> nan)."""
+    out = []
+    for r in rows:
+        v = r.get(key)
+        out.append(math.nan if v is None else float(v))
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ figures
+
+
+def plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as pyplot
+
+    return pyplot
+
+
+def errorbars(ax: Any, xs: Sequence[float], samples: Sequence[Sequence[float]], label: str, **style: Any) -> None:
+    """Means with 95 % CI error bars at ``xs`` (``samples[k]`` are the values at ``xs[k]``)."""
+    m, lo, hi, keep = [], [], [], []
+    for x, vals in zip(xs, samples, strict=True):
+        s = stats.summarize(finite(vals))
+        if s.n == 0:
+            continue
+        keep.append(x)
+        m.append(s.mean)
+        lo.append(s.mean - (s.ci_low if s.n > 1 else s.mean))
+        hi.append((s.ci_high if s.n > 1 else s.mean) - s.mean)
+    if keep:
+        ax.errorbar(keep, m, yerr=[lo, hi], capsize=3, marker="o", ms=4, lw=1.2, label=label, **style)
+
+
+def save(fig: Any, path: Any) -> None:
+    fig.tight_layout()
+    fig.savefig(path)
+    plt().close(fig)
