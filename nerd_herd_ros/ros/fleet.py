@@ -288,6 +288,8 @@ class Fleet:
             try:
                 while sim_proc.poll() is None:
                     executor.spin_once(timeout_sec=0.05)
+                    if monitor.t <= 0.0:
+                        start = time.monotonic()  # the run starts when simulated time does (after start-up)
                     for name, p in procs[1:]:
                         if p.poll() is not None and name not in reported:
                             reported.add(name)
