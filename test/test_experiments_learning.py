@@ -156,3 +156,14 @@ def test_cli_list_and_bad_option(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["experiment", "learning", "--set", "nope=1", "--quiet"]) == 2
     assert "unknown option" in capsys.readouterr().err
     assert main(["experiment", "nope"]) == 2
+
+
+def test_reanalyse_reproduces_the_summary(tiny_run) -> None:
+    from nerd_herd_ros.experiments.runner import reanalyse
+
+    before = json.loads((tiny_run.out_dir / "summary.json").read_text())
+    again = reanalyse(LearningExperiment(), out=tiny_run.out_dir.parent, echo=False)
+    after = json.loads((tiny_run.out_dir / "summary.json").read_text())
+    assert after["headline"]["percent_correct"] == before["headline"]["percent_correct"]
+    assert after["timing"]["trials_s"] == before["timing"]["trials_s"]
+    assert again.analysis.verdict == before["verdict"]

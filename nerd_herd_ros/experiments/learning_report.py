@@ -158,7 +158,6 @@ def group_table_md(groups: list[dict[str, Any]], strategies: Sequence[str],
 
 def example_table(rows: Sequence[dict[str, Any]]) -> tuple[str, dict[str, Any]]:
     """Table 8.4's layout for the robot whose percent correct is nearest its strategy's robot mean."""
-    robots = [(abs(p - 0.0), t, i) for t, r in enumerate(rows) for i, p in enumerate(r["robot_percent"])]
     allp = [p for r in rows for p in r["robot_percent"]]
     target = float(np.mean(allp))
     robots = sorted((abs(p - target), t, i) for t, r in enumerate(rows) for i, p in enumerate(r["robot_percent"]))
@@ -206,7 +205,9 @@ def figure_8_10(summ: dict[str, dict[str, Any]], strategies: Sequence[str], labe
     ax.bar(x, means, width=0.55, color=["#999999", "#5b8fc9", "#2d5f9a"][: len(strategies)], edgecolor="black")
     ax.errorbar(x, means, yerr=[lo, hi], fmt="none", ecolor="black", capsize=6, lw=1.2)
     for xi, m in zip(x, means, strict=True):
-        ax.text(xi, 2, f"{m:.0f} %", ha="center", va="bottom", color="white", fontsize=9, fontweight="bold")
+        inside = m >= 8
+        ax.text(xi + (0 if inside else 0.12), 2 if inside else m + 1, f"{m:.0f} %", ha="center" if inside else "left",
+                va="bottom", color="white" if inside else "black", fontsize=9, fontweight="bold")
     ax.axhline(100 * 2 / 3, color="#c0392b", ls="--", lw=1)
     ax.text(len(strategies) - 0.5, 100 * 2 / 3 + 1.5, "thesis: progress ≥ 2/3", ha="right", color="#c0392b",
             fontsize=8)
@@ -386,8 +387,10 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
     else:
         verdict = DIFFERS
     qp = LearnerParams().q_learning
+    timing = _timing(by, main_n)
     body = _section(exp, protocol, strategies, summ, tests, ordered, ordered_sig, target_met, per, groups,
                     scaling, ex_md, ex_info, ex_strategy, rows, qp)
+    body += "\n" + timing_text(timing) + "\n"
     headline = {
         "robots": main_n,
         "duration_s": duration,
@@ -407,7 +410,7 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
                         "delivered_per_robot": v["delivered_per_robot"]} for s, v in scaling.items()},
         "per_condition_correct": {s: {c["condition"]: c["correct"] for c in per[s]} for s in strategies},
         "example_table": ex_info,
-        "timing": _timing(by, main_n),
+        "timing": timing,
     }
     return Analysis(headline=headline, verdict=verdict, section=body, figures=figures, printed=printed,
                     files=["table_8_4.md", "per_condition.md"])
@@ -434,6 +437,7 @@ def _section(exp: Experiment, protocol: Protocol, strategies: Sequence[str], sum
              rows: Sequence[dict[str, Any]], qp: Any) -> str:
     from .learning import STRATEGY_LABELS, TARGET_PROGRESS, THESIS_FIGURES
 
+    main = {s: [r for r in rows if r["strategy"] == s and int(r["robots"]) == protocol.robots] for s in strategies}
     o = protocol.options
     n = protocol.robots
     start = ("in the home region or at random (drawn per trial, Figure 8-6)" if o["start"] == "either"
@@ -460,7 +464,8 @@ def _section(exp: Experiment, protocol: Protocol, strategies: Sequence[str], sum
                    f"{_fmt(m['ci95'][1])} | {m['best']:.1f} | {m['worst']:.1f} | {m['best_robot']:.1f} / "
                    f"{m['worst_robot']:.1f} | {_fmt(m['visited_mean'])} % | {m['delivered_mean']:.1f} | "
                    f"{THESIS_FIGURES[s]} |")
-    out += ["", f"![Figure 8-10]({FIGDIR}figure_8_10.png) ![learning curves]({FIGDIR}learning_curves.png)", ""]
+    out += ["", _measured(strategies, summ, ordered, ordered_sig, target_met), "",
+            f"![Figure 8-10]({FIGDIR}figure_8_10.png) ![learning curves]({FIGDIR}learning_curves.png)", ""]
     for name, t in tests.items():
         a, b = name.split("<")
         out.append(f"- {STRATEGY_LABELS[a]} vs {STRATEGY_LABELS[b]}: {t.mean_a:.1f} → {t.mean_b:.1f} % "
@@ -486,6 +491,7 @@ def _section(exp: Experiment, protocol: Protocol, strategies: Sequence[str], sum
         COLUMN_NOTES,
         "",
     ]
+    out += _observations(strategies, main, per)
     out += _why(strategies, per, summ, target_met)
     out += [
         "",
@@ -509,21 +515,109 @@ def _section(exp: Experiment, protocol: Protocol, strategies: Sequence[str], sum
                 f"{v['time_test'].text()} | "
                 f"{100 * v['near_intruder_share'][0]:.0f} % → {100 * v['near_intruder_share'][1]:.0f} % | "
                 f"{v['delivered_per_robot'][0]:.1f} → {v['delivered_per_robot'][1]:.1f} |")
-        worse = [s for s, v in scaling.items() if v["percent_test"].significant and v["percent_test"].difference < 0]
-        better = [s for s, v in scaling.items() if v["percent_test"].significant and v["percent_test"].difference > 0]
-        slower = [s for s, v in scaling.items() if v["time_test"].significant and v["time_test"].difference > 0]
-        k3, k4 = list(scaling.values())[0]["robots"]
-        out += ["", f"With {k4} rather than {k3} robots the percent correct is significantly lower for "
-                f"{', '.join(STRATEGY_LABELS[s] for s in worse) or 'no strategy'}, significantly higher for "
-                f"{', '.join(STRATEGY_LABELS[s] for s in better) or 'no strategy'}; the time to a stable ordering "
-                f"is significantly longer for {', '.join(STRATEGY_LABELS[s] for s in slower) or 'no strategy'}. "
-                "The thesis found interference a detriment to all three strategies (more robots, slower "
-                "convergence), Q-learning declining most; "
-                + ("this is reproduced." if len(worse) == len(scaling) or len(slower) == len(scaling) else
-                   "this is not reproduced in full at this sample size: where no test is significant, the "
-                   "difference between the group sizes is within the trial-to-trial spread."), ""]
+        out += ["", _scaling_text(scaling), ""]
     out += _departures(protocol, qp)
     return "\n".join(out)
+
+
+def _scaling_text(scaling: dict[str, Any]) -> str:
+    from .learning import STRATEGY_LABELS
+
+    k3, k4 = next(iter(scaling.values()))["robots"]
+    names = {s: STRATEGY_LABELS[s] for s in scaling}
+    worse = [s for s, v in scaling.items() if v["percent_test"].significant and v["percent_test"].difference < 0]
+    better = [s for s, v in scaling.items() if v["percent_test"].significant and v["percent_test"].difference > 0]
+    slower = [s for s, v in scaling.items() if v["time_test"].significant and v["time_test"].difference > 0]
+    faster = [s for s, v in scaling.items() if v["time_test"].significant and v["time_test"].difference < 0]
+    crowd = ", ".join(f"{100 * v['near_intruder_share'][0]:.0f} → {100 * v['near_intruder_share'][1]:.0f} %"
+                      for v in scaling.values())
+    parts = []
+    for label, group in (("significantly lower percent correct", worse), ("significantly higher percent correct",
+                                                                          better),
+                         ("a significantly longer time to a stable ordering", slower),
+                         ("a significantly shorter time to a stable ordering", faster)):
+        if group:
+            parts.append(f"{label} for {', '.join(names[s] for s in group)}")
+    found = ("; ".join(parts) if parts else
+             f"no strategy's percent correct or time to a stable ordering differs significantly between {k3} and "
+             f"{k4} robots (Welch, α = 0.05)")
+    reproduced = len(worse) == len(scaling) or len(slower) == len(scaling)
+    return (f"With {k4} rather than {k3} robots: {found}, although the robots truly spend more time near another "
+            f"robot ({crowd} for the strategies in table order). The thesis found interference a detriment to all "
+            "three strategies (more robots learning at once, slower convergence; Q-learning declining most): "
+            + ("reproduced." if reproduced else
+               "not reproduced at this sample size; the difference one more robot makes in this arena is within "
+               "the trial-to-trial spread."))
+
+
+def _measured(strategies: Sequence[str], summ: dict[str, dict[str, Any]], ordered: bool, ordered_sig: bool,
+              target_met: bool) -> str:
+    from .learning import STRATEGY_LABELS, TARGET_PROGRESS
+
+    figures = "; ".join(f"{STRATEGY_LABELS[s]} {summ[s]['mean']:.1f} % (95 % CI {_fmt(summ[s]['ci95'][0])}–"
+                        f"{_fmt(summ[s]['ci95'][1])}, trials {summ[s]['worst']:.0f}–{summ[s]['best']:.0f} %)"
+                        for s in strategies)
+    if "progress" not in summ:
+        return f"**Measured.** {figures}."
+    order = ("the ordering of Table 8.3 is reproduced with every step significant" if ordered_sig else
+             "the means follow Table 8.3's order but not every step is significant" if ordered else
+             "the means do not follow Table 8.3's order")
+    level = ("and the progress estimators reach the thesis's 2/3" if target_met else
+             f"{'but' if ordered else 'and'} the progress estimators stay below the thesis's 2/3 "
+             f"({summ['progress']['mean']:.1f} % against "
+             f"{TARGET_PROGRESS:.1f} %): this differs from the thesis, for the reasons the per-condition analysis "
+             "below gives")
+    return f"**Measured.** {figures}: {order}, {level}."
+
+
+def _group_correct(rows: Sequence[dict[str, Any]], members: Sequence[int]) -> list[float]:
+    """Per trial: the share of (robot, condition) pairs of the group that are correct."""
+    return [float(np.asarray(r["correct"], dtype=float)[:, list(members)].mean()) for r in rows]
+
+
+def _pooled(rows: Sequence[dict[str, Any]], key: str, members: Sequence[int]) -> np.ndarray:
+    a = _arr(rows, key)[:, list(members)].ravel()
+    return a[np.isfinite(a)]
+
+
+def _observations(strategies: Sequence[str], main: dict[str, list[dict[str, Any]]],
+                  per: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Section 8.5.2's statements, each checked against the data (progress strategy unless said)."""
+    if "progress" not in main or "heterogeneous" not in main:
+        return []
+    carry, intruder, find, _night, _trans = GROUPS.values()
+    prog, het = main["progress"], main["heterogeneous"]
+    out = ["#### Section 8.5.2's observations against the data", ""]
+    c = stats.compare(_group_correct(het, carry), _group_correct(prog, carry))
+    out.append(f"- *\"All condition-behavior pairs that involved carrying a puck converged quickly ... When the two "
+               f"[estimators] are removed ... the performance declines\"*: carrying a puck away from home is correct "
+               f"for {100 * c.mean_b:.0f} % of the (robot, condition) pairs with the progress estimators and "
+               f"{100 * c.mean_a:.0f} % without ({c.text()}): "
+               + ("reproduced." if c.significant and c.difference > 0 else "not reproduced."))
+    t_find, t_carry = _pooled(prog, "settle_trials", find), _pooled(prog, "settle_trials", carry)
+    m = stats.compare(t_carry, t_find, test="mannwhitney")
+
+    def med(a: np.ndarray) -> float:
+        return float(np.median(a)) if a.size else math.nan
+
+    out.append(f"- *\"The set of conditions associated with finding pucks uniformly took longer to learn\"*: median "
+               f"{_fmt(med(t_find), '.0f')} selections to a stable ordering for finding pucks (0000, 0010) against "
+               f"{_fmt(med(t_carry), '.0f')} for carrying one ({m.text()}): "
+               + ("reproduced." if m.significant and med(t_find) > med(t_carry) else "not reproduced."))
+    changes = {name: float(np.mean([per["progress"][k]["changes"] for k in members]))
+               for name, members in GROUPS.items()}
+    most = max(changes, key=changes.get)
+    out.append(f"- *\"Two of the conditions oscillated ... when the robot is not carrying a puck and encounters an "
+               f"intruder\"*: the top-ranked behavior changed most often in \"{most}\" ({changes[most]:.1f} times "
+               f"per robot and condition, against {min(changes.values()):.1f} for the steadiest group): "
+               + ("reproduced." if most == list(GROUPS)[1] else "not reproduced."))
+    times = np.array([c["time_s"] for c in per["progress"]])
+    rare = per["progress"][0b1101]
+    out.append(f"- *\"The onset of night-time while a robot is carrying a puck and avoiding another robot rarely "
+               f"occurred\"* (1101): {rare['time_s']:.1f} s per robot against a median of {np.median(times):.1f} s "
+               f"over the 16 conditions, correct for {100 * rare['correct']:.0f} % of the robots.")
+    out.append("")
+    return out
 
 
 def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: dict[str, dict[str, Any]],
@@ -556,9 +650,9 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
             + ". Section 8.5.2 reports the same for an intruder met without a puck: \"homing and safe-wandering "
             "are often as effective as dispersion\", and R_I rewards whatever increases the distance first.")
     ceiling = 100.0 * (16 - len(silent) - len(rare)) / 16
-    out.append(f"- Without the silent and the rare conditions, at most {16 - len(silent) - len(rare)} of 16 "
-               f"conditions can be right: a ceiling of about {ceiling:.0f} % against the thesis's 2/3"
-               + (" (met)." if target_met else "."))
+    out.append(f"- Counting the silent and the rare conditions as lost, at most {16 - len(silent) - len(rare)} of 16 "
+               f"conditions remain to be learned: roughly a ceiling of {ceiling:.0f} % for this learning core in "
+               f"this world, against the thesis's 2/3" + (" (met)." if target_met else "."))
     return out
 
 
@@ -580,5 +674,23 @@ def _departures(protocol: Protocol, qp: Any) -> list[str]:
         f"ε-greedy with ε = {qp.epsilon:g} and random tie-breaking (`nerd_herd_ros/learning/config.py`).",
         "- The reinforcement magnitudes, estimator period and patience are the learning core's documented defaults "
         "(`nerd_herd_ros/learning/README.md`); this experiment does not tune them.",
+        "- The learning core ends the running behavior on *every* change of a condition predicate (section 7.1.2) "
+        "and credits the pair the behavior was selected in; reinforcement that arrives later (a puck found after "
+        "leaving home, waking up at home after homing there at night) therefore never reaches the pair that led to "
+        "it. The thesis's Table 8.4 shows ordered values in every row, including rows this reading cannot "
+        "reinforce; the thesis does not say how.",
+        "- One clock drives night-time: the behavior layer's (set here to the learner's day and night lengths). The "
+        "two layers' own defaults differ (behaviors 240 s / 60 s, learner 120 s / 30 s); the learner's clock "
+        "parameters are not used when it runs behind the behavior layer.",
         "",
     ]
+
+
+def timing_text(timing: dict[str, Any]) -> str:
+    """The time the Figure 8-10 protocol took, for the section."""
+    cpu = float(timing.get("main_cpu_s") or 0.0)
+    if cpu <= 0:
+        return ""
+    return (f"**Time.** The {timing['main_trials']} trials at the Figure 8-10 group size took {cpu:.0f} CPU-seconds "
+            f"({timing['main_ticks_per_cpu_s']:.0f} control ticks per CPU-second, simulator + behaviors + learner), "
+            f"i.e. about {cpu / 2:.0f} s on two idle cores against the 300 s budget of issue 4.")

@@ -114,8 +114,11 @@ class Comparison:
     def text(self) -> str:
         name = "Welch t-test" if self.test == "welch" else "Mann-Whitney U"
         verdict = "significant" if self.significant else "not significant"
-        p = "n/a" if not math.isfinite(self.p_value) else (f"{self.p_value:.2g}" if self.p_value >= 1e-4 else "< 1e-4")
-        return f"{name} p = {p}, {verdict} at α = {self.alpha:g}"
+        if not math.isfinite(self.p_value):
+            p = "p n/a"
+        else:
+            p = f"p = {self.p_value:.2g}" if self.p_value >= 1e-4 else "p < 1e-4"
+        return f"{name} {p}, {verdict} at α = {self.alpha:g}"
 
 
 def compare(a: Iterable[float], b: Iterable[float], test: str = "welch", alpha: float = ALPHA) -> Comparison:
