@@ -81,17 +81,26 @@ DEFAULT_OPTIONS: dict[str, Any] = {
 
 
 def world_config(config: dict[str, Any], start: str) -> dict[str, Any]:
-    """The nested SimConfig mapping of one trial."""
+    """The nested SimConfig mapping of one trial.
+
+    ``config["world"]``, if present, is a (nested or dotted) SimConfig mapping
+    merged on top: the hook other experiments (robustness sweeps of radio loss
+    and sensor noise) use to run this trial in a changed world.
+    """
+    from nerd_herd_ros.params import merge_overrides
+
     side = float(config["arena"])
     home = float(config["home"])
     r = float(config["pile_radius"])
     pile = side - home
-    return {
+    out = {
         "arena": {"width": side, "height": side, "home": [0.0, 0.0, home, home]},
         "robots": {"count": int(config["robots"]), "start": start},
         "pucks": {"count": int(config["pucks"]), "pile": [pile, pile, r]},
         "sensors": {"rate": float(config["rate"])},
     }
+    extra = config.get("world")
+    return merge_overrides(out, extra) if extra else out
 
 
 def behavior_config(config: dict[str, Any]) -> dict[str, Any]:
