@@ -644,11 +644,17 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
             + ": robots are in these conditions for a tick or two (a puck carried at home is dropped at once by "
             "the reflex), so few behaviors are ever tried there (section 8.5.2: rare conditions stay unlearned).")
     if wrong:
-        out.append("- **A different behavior wins.** " + "; ".join(
-            f"{c['condition']}: Table 8.1 says {c['optimal']}, most robots learned {c['mode']} "
-            f"({100 * c['learned'][c['mode']]:.0f} %)" for c in wrong)
-            + ". Section 8.5.2 reports the same for an intruder met without a puck: \"homing and safe-wandering "
-            "are often as effective as dispersion\", and R_I rewards whatever increases the distance first.")
+        text = "; ".join(f"{c['condition']}: Table 8.1 says {c['optimal']}, most robots learned {c['mode']} "
+                         f"({100 * c['learned'][c['mode']]:.0f} %)" for c in wrong)
+        why = []
+        if any(int(c["condition"], 2) & 8 for c in wrong):
+            why.append("with an intruder, R_I rewards whatever increases the distance first; section 8.5.2 reports "
+                       "the same (\"homing and safe-wandering are often as effective as dispersion\")")
+        if any(not int(c["condition"], 2) & 8 and int(c["condition"], 2) & 1 for c in wrong):
+            why.append("at night without an intruder or a puck no estimator runs and only the wake-up event "
+                       "reinforces, once per night and robot, so a few chance outcomes decide the ordering")
+        reason = "; ".join(why)
+        out.append(f"- **A different behavior wins.** {text}." + (f" {reason[:1].upper()}{reason[1:]}." if why else ""))
     ceiling = 100.0 * (16 - len(silent) - len(rare)) / 16
     out.append(f"- Counting the silent and the rare conditions as lost, at most {16 - len(silent) - len(rare)} of 16 "
                f"conditions remain to be learned: roughly a ceiling of {ceiling:.0f} % for this learning core in "
