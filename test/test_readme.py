@@ -12,7 +12,7 @@ README = (REPO / "README.md").read_text(encoding="utf-8")
 
 
 def _quick_start_commands() -> list[str]:
-    section = README.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    section = README.split("## quick start", 1)[1].split("\n## ", 1)[0]
     blocks = re.findall(r"```[a-z]*\n(.*?)```", section, flags=re.S)
     return [line for block in blocks for line in block.splitlines() if line.strip() and not line.startswith("#")]
 
