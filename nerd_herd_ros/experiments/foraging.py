@@ -394,8 +394,14 @@ def _section(per: list[dict[str, Any]], parts: dict[str, bool], share: dict[str,
                    f"N = {', '.join(map(str, better)) or 'none'} of {', '.join(str(v['robots']) for v in vs_single)} "
                    "(the criterion asks it of every group of 2-7, the sizes the thesis ran; 20 robots in this arena "
                    "are a density test beyond them).")
+    peak = max(per, key=lambda p: p["per_robot_delivered"]["mean"])
+    after = [f"{p['per_robot_delivered']['mean']:.2f} at N = {p['robots']}"
+             for p in per if p["robots"] > peak["robots"]]
     out.append(f"- **Interference**: deliveries per robot vs N {c5.trend_text(per_robot_trend)}; share of time "
-               f"avoiding vs N {c5.trend_text(avoid_trend)}.")
+               f"avoiding vs N {c5.trend_text(avoid_trend)}. Deliveries per robot peak at N = {peak['robots']} "
+               f"({peak['per_robot_delivered']['mean']:.2f})"
+               + (f" and fall to {', '.join(after)}" if after else "")
+               + " (the verdict's criterion is the rank test over all sizes).")
     if big_vs_7:
         a, b = big_vs_7["pucks_home"], big_vs_7["per_robot"]
         out.append(f"- 7 vs 20 robots: pucks in home {a.mean_a:.1f} → {a.mean_b:.1f} ({a.text()}); deliveries per "

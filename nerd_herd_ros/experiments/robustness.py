@@ -62,6 +62,9 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "position_noise": [0.15, 0.3],  # m (default 0.05)
     "ir_noise": [0.03, 0.06],  # m (default 0.01)
     "bounds": {"radio_loss": 0.5, "position_noise": 0.15, "ir_noise": 0.03},  # the "specified bounds"
+    # a mean this much worse than the default counts as degraded even when the test is not significant
+    # (with few trials "not significant" is no evidence of robustness)
+    "margin": 0.25,
     "trials_slow": 2,  # trials per point of foraging and learning (at most --trials); following, flocking: --trials
     "trials_criteria": 10,  # trials of the repeatability and stability cells (at most 2 x --trials)
     "follow_robots": 3,
@@ -291,6 +294,8 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
     table: dict[str, dict[str, list[dict[str, Any]]]] = {}
     degraded_in_bounds: list[str] = []
     degraded_beyond: list[str] = []
+    large_in_bounds: list[str] = []
+    margin = float(o["margin"])
     for p in PARAMS:
         table[p] = {}
         for t in tasks:
@@ -307,13 +312,18 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
                 rel = cmp.difference / abs(cmp.mean_a) if cmp.mean_a and math.isfinite(cmp.mean_a) else math.nan
                 entry = {"level": lv, "default": math.isclose(lv, d[p]), "summary": c5.summary(v), "values": v,
                          "test": cmp, "relative_change": rel,
-                         "degraded": bool(not math.isclose(lv, d[p]) and cmp.significant and worse)}
+                         "degraded": bool(not math.isclose(lv, d[p]) and cmp.significant and worse),
+                         "large_drop": bool(not math.isclose(lv, d[p]) and math.isfinite(rel)
+                                            and (-rel if higher else rel) > margin)}
                 entries.append(entry)
+                name = f"{t} at {PARAM_LABELS[p]} {lv:g}"
+                inside = lv <= bounds[p] + 1e-12
                 if entry["degraded"]:
-                    (degraded_in_bounds if lv <= bounds[p] + 1e-12 else degraded_beyond).append(
-                        f"{t} at {PARAM_LABELS[p]} {lv:g}")
+                    (degraded_in_bounds if inside else degraded_beyond).append(name)
+                elif entry["large_drop"] and inside:
+                    large_in_bounds.append(f"{name} ({100 * rel:+.0f} %)")
             table[p][t] = entries
-    robust_ok = not degraded_in_bounds
+    robust_ok = not degraded_in_bounds and not large_in_bounds
 
     # ---- repeatability
     rep: dict[str, Any] = {}
@@ -388,6 +398,7 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
                             "p": e["test"].p_value, "degraded": e["degraded"]} for e in table[p][t]]
                        for t in tasks} for p in PARAMS},
         "degraded_within_bounds": degraded_in_bounds,
+        "large_drop_within_bounds": large_in_bounds,
         "degraded_beyond_bounds": degraded_beyond,
         "repeatability": {k: ({kk: vv for kk, vv in v.items() if kk != "values"} if isinstance(v, dict) else v)
                           for k, v in rep.items()},
@@ -397,7 +408,8 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
                             "smallest_vs_largest_p": s["smallest_vs_largest"].p_value} for t, s in scal.items()},
         "criteria": criteria,
     }
-    section = _section(table, tasks, d, bounds, degraded_in_bounds, degraded_beyond, rep, stab, scal, criteria, o,
+    section = _section(table, tasks, d, bounds, degraded_in_bounds, degraded_beyond, large_in_bounds, rep, stab, scal,
+                       criteria, o,
                        protocol)
     lines = ["Sweeps (headline measure, mean; * = significantly worse than the default, Welch α 0.05)"]
     for p in PARAMS:
@@ -467,7 +479,8 @@ def _figures(table: dict[str, Any], tasks: list[str], d: dict[str, float], out_d
 
 
 def _section(table: dict[str, Any], tasks: list[str], d: dict[str, float], bounds: dict[str, float],
-             in_bounds: list[str], beyond: list[str], rep: dict[str, Any], stab: dict[str, Any], scal: dict[str, Any],
+             in_bounds: list[str], beyond: list[str], large: list[str], rep: dict[str, Any], stab: dict[str, Any],
+             scal: dict[str, Any],
              criteria: dict[str, bool], o: dict[str, Any], protocol: Protocol) -> str:
     yes = {True: "met", False: "not met"}
     trials = trial_counts(protocol)
@@ -503,21 +516,25 @@ def _section(table: dict[str, Any], tasks: list[str], d: dict[str, float], bound
                         if math.isfinite(e["relative_change"]) else f" (p {c5.fmt_p(e['test'].p_value)})"
                 if e["degraded"]:
                     txt = f"**{txt}** ↓"
+                elif e["large_drop"]:
+                    txt = f"*{txt}* ↘"
                 cells.append(txt)
             out.append(f"| {t} | " + " | ".join(cells) + " |")
         out.append("")
     out += [
         "Cells: mean ± sd over the trials; in brackets the change relative to the default and the Welch p-value "
         "against the default; **bold ↓** = significantly worse (α = 0.05, unadjusted -- a conservative choice for a "
-        "robustness claim).",
+        f"robustness claim); *italic ↘* = more than {100 * float(o['margin']):.0f} % worse without a significant "
+        "test.",
         "",
         "### The criteria of section 4.1.1",
         "",
         f"- **Robustness: {yes[criteria['robustness']]}.** Significant degradation within the bounds (radio loss ≤ "
         f"{bounds['radio_loss']:g}, position noise ≤ {bounds['position_noise']:g} m, IR noise ≤ {bounds['ir_noise']:g} "
-        f"m): {', '.join(in_bounds) or 'none'}; beyond them (stress levels): {', '.join(beyond) or 'none'}. With "
-        f"{trials['foraging']} foraging and {trials['learning']} learning trials per point only large "
-        "degradations can be detected there; the relative changes above show their size.",
+        f"m): {', '.join(in_bounds) or 'none'}; beyond them (stress levels): {', '.join(beyond) or 'none'}. "
+        f"Within the bounds, means more than {100 * float(o['margin']):.0f} % worse than the default without a "
+        f"significant test (also counted as degraded: with {trials['foraging']} foraging and {trials['learning']} "
+        f"learning trials per point, no significance is no evidence of robustness): {', '.join(large) or 'none'}.",
     ]
     if "flocking" in rep:
         r = rep["flocking"]
@@ -557,7 +574,7 @@ def _section(table: dict[str, Any], tasks: list[str], d: dict[str, float], bound
                    + ". Criterion: following duration not significantly different between the sizes (thesis Figures "
                    "4-16, 4-17), the larger flock at least as stable, foraging collecting more in total with more "
                    "robots (see the foraging and flocking experiments for the full size ranges).")
-    if any(x.startswith("following") for x in in_bounds + beyond):
+    if any(x.startswith("following") for x in in_bounds + beyond + large):
         from nerd_herd_ros.behaviors.params import BehaviorParams
 
         bp = BehaviorParams()
