@@ -58,15 +58,17 @@ class ReactiveWanderer:
         self.cmd = Command.zeros(n, PACKET_LEN)
         self.cmd.v[:] = 0.15
         self.every = int(round(1.0 / dt))
+        self.slot = self.ids % self.every
         self.k = 0
 
     def step(self, obs) -> Command:  # noqa: ANN001 - an Observation
         c = self.cmd
-        c.w[:] = np.where(np.isfinite(obs.ir).any(axis=1), 1.0, 0.0)
-        due = (self.ids % self.every) == (self.k % self.every)
-        c.tx[:] = due & np.isfinite(obs.pose[:, 0])
-        if c.tx.any():
-            c.tx_packets[c.tx] = encode(self.ids[c.tx], obs.pose[c.tx, :2], np.zeros(int(c.tx.sum())))
+        ir = obs.ir
+        c.w[:] = np.isfinite(ir[:, 0]) | np.isfinite(ir[:, 1])
+        np.logical_and(self.slot == self.k % self.every, np.isfinite(obs.pose[:, 0]), out=c.tx)
+        rows = c.tx.nonzero()[0]
+        if rows.shape[0]:
+            c.tx_packets[rows] = encode(self.ids[rows], obs.pose[rows, :2], np.zeros(rows.shape[0]))
         self.k += 1
         return c
 

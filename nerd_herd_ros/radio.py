@@ -45,12 +45,47 @@ def _crc8_table() -> np.ndarray:
 _CRC_TABLE = _crc8_table()
 
 
-def crc8(data: np.ndarray) -> np.ndarray:
-    """CRC-8 of every row of ``data`` ``(m, k)`` uint8 -> ``(m,)`` uint8."""
+def _crc8_serial(data: np.ndarray) -> np.ndarray:
+    """CRC-8 byte by byte (the reference the position tables are built from)."""
     crc = np.zeros(data.shape[0], dtype=np.uint8)
     for col in range(data.shape[1]):
         crc = _CRC_TABLE[crc ^ data[:, col]]
     return crc
+
+
+_CRC_POS_TABLES: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _crc8_pos_table(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """For ``k``-byte messages: the flat ``(k * 256,)`` table of the CRC of one byte value at one position
+    with zeros elsewhere, and the ``(k,)`` offsets of each position's 256 entries."""
+    entry = _CRC_POS_TABLES.get(k)
+    if entry is None:
+        msgs = np.zeros((k, 256, k), dtype=np.uint8)
+        msgs[np.arange(k), :, np.arange(k)] = np.arange(256, dtype=np.uint8)
+        entry = (_crc8_serial(msgs.reshape(k * 256, k)), np.arange(k, dtype=np.intp) * 256)
+        _CRC_POS_TABLES[k] = entry
+    return entry
+
+
+def crc8(data: np.ndarray) -> np.ndarray:
+    """CRC-8 of every row of ``data`` ``(m, k)`` uint8 -> ``(m,)`` uint8.
+
+    A CRC with zero initial value and no final XOR is linear over GF(2): the
+    CRC of a message is the XOR of the CRCs of its bytes, each in its place
+    with zeros elsewhere.  One table look-up per byte and one XOR reduction
+    replace the byte-serial loop (the same values).
+    """
+    k = data.shape[1]
+    if k == 0:
+        return np.zeros(data.shape[0], dtype=np.uint8)
+    table, offsets = _crc8_pos_table(k)
+    return np.bitwise_xor.reduce(table.take(offsets + data), axis=1)
+
+
+#: The packet layout as a record (little endian, packed: 9 bytes).
+_PACKET_DTYPE = np.dtype([("magic", "u1"), ("id", "<u2"), ("xy", "<i2", (2,)), ("state", "u1"), ("crc", "u1")])
+assert _PACKET_DTYPE.itemsize == PACKET_LEN
 
 
 def encode(ids: np.ndarray, xy: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -63,17 +98,18 @@ def encode(ids: np.ndarray, xy: np.ndarray, state: np.ndarray) -> np.ndarray:
     ids = np.asarray(ids, dtype=np.int64).reshape(-1)
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     state = np.asarray(state, dtype=np.int64).reshape(-1)
-    if not np.all(np.isfinite(xy)):
+    if not np.isfinite(xy).all():
         raise ValueError("radio.encode: position must be finite")
-    if np.any((ids < 0) | (ids > 0xFFFF)):
+    if ids.shape[0] and (ids.min() < 0 or ids.max() > 0xFFFF):
         raise ValueError("radio.encode: robot id must fit in 16 bits")
     m = ids.shape[0]
     out = np.empty((m, PACKET_LEN), dtype=np.uint8)
-    out[:, 0] = MAGIC
-    out[:, 1:3] = ids.astype("<u2").view(np.uint8).reshape(m, 2)
-    cm = np.clip(np.rint(xy * 100.0), -32768, 32767).astype("<i2")
-    out[:, 3:7] = cm.view(np.uint8).reshape(m, 4)
-    out[:, 7] = (state & 0xFF).astype(np.uint8)
+    rec = out.view(_PACKET_DTYPE)[:, 0]  # the same bytes, by field
+    rec["magic"] = MAGIC
+    rec["id"] = ids
+    # np.minimum(np.maximum(...)) is np.clip on finite values without its Python overhead.
+    rec["xy"] = np.minimum(np.maximum(np.rint(xy * 100.0), -32768), 32767)
+    rec["state"] = state & 0xFF
     out[:, 8] = crc8(out[:, :8])
     return out
 

@@ -37,21 +37,24 @@ class PositionFixes:
     def update(self, t: float, true_pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw the fixes due at ``t``; returns the ``(n,)`` mask of robots that got one."""
         due = self.next_fix <= t + 1e-9
-        k = int(due.sum())
+        rows = due.nonzero()[0]
+        k = rows.shape[0]
         if k == 0:
             return due
         c = self.cfg
-        xy = true_pose[due, :2] + rng.normal(0.0, c.position_noise, size=(k, 2))
+        xy = true_pose[rows, :2] + rng.normal(0.0, c.position_noise, size=(k, 2))
         jump = rng.uniform(size=k) < c.jump_probability
-        if jump.any():
-            m = int(jump.sum())
+        m = np.count_nonzero(jump)
+        if m:
             size = rng.exponential(c.jump_size, size=m)
             phi = rng.uniform(-np.pi, np.pi, size=m)
             xy[jump] += np.column_stack([size * np.cos(phi), size * np.sin(phi)])
-        heading = wrap_angle(true_pose[due, 2] + rng.normal(0.0, c.heading_noise, size=k))
-        self.pose[due] = np.column_stack([xy, heading])
-        self.t[due] = t
-        self.next_fix[due] += self.period * np.ceil((t + 1e-9 - self.next_fix[due]) / self.period + 1e-12)
+        heading = wrap_angle(true_pose[rows, 2] + rng.normal(0.0, c.heading_noise, size=k))
+        self.pose[rows, :2] = xy
+        self.pose[rows, 2] = heading
+        self.t[rows] = t
+        last = self.next_fix[rows]
+        self.next_fix[rows] = last + self.period * np.ceil((t + 1e-9 - last) / self.period + 1e-12)
         return due
 
 
@@ -74,8 +77,12 @@ class BroadcastMedium:
             return
         n = true_xy.shape[0]
         if tree is None or senders.shape[0] * n <= _BRUTE_FORCE_PAIRS:
-            d2 = ((true_xy[senders][:, None, :] - true_xy[None, :, :]) ** 2).sum(axis=2)
-            src, rx = np.nonzero(d2 <= self.cfg.range ** 2)
+            x, y = true_xy[:, 0], true_xy[:, 1]
+            dx = x[senders][:, None] - x
+            dy = y[senders][:, None] - y
+            reach = dx * dx + dy * dy <= self.cfg.range ** 2
+            reach[np.arange(senders.shape[0]), senders] = False  # a sender does not receive itself
+            src, rx = reach.nonzero()
         else:
             lists = tree.query_ball_point(true_xy[senders], self.cfg.range)
             lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=senders.shape[0])
@@ -83,17 +90,17 @@ class BroadcastMedium:
                 return
             src = np.repeat(np.arange(senders.shape[0]), lengths)
             rx = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
-        keep = rx != senders[src]
-        src, rx = src[keep], rx[keep]
+            keep = rx != senders[src]
+            src, rx = src[keep], rx[keep]
         m = rx.shape[0]
         self.sent += m
         arrived = rng.uniform(size=m) >= self.cfg.loss
-        self.lost += int(m - arrived.sum())
+        self.lost += int(m - np.count_nonzero(arrived))
         src, rx = src[arrived], rx[arrived]
-        out = packets[src].copy()
+        out = packets[src]  # a copy (fancy indexing)
         bad = rng.uniform(size=rx.shape[0]) < self.cfg.corruption
-        if bad.any():
-            rows = np.flatnonzero(bad)
+        if np.count_nonzero(bad):
+            rows = bad.nonzero()[0]
             u = rng.random((rows.shape[0], 2))
             cols = (u[:, 0] * self.packet_len).astype(np.int64)
             flips = (1 + u[:, 1] * 255).astype(np.uint8)  # a non-zero XOR mask: the byte really changes

@@ -70,6 +70,23 @@ class Physics:
         self._kind_sorted = self._body_kind[order]
         self._write = np.zeros((self.n_bodies, self._write_layout.float_stride))
         self.state = np.zeros((self.n_bodies, self._read_layout.float_stride))
+        # Column offsets, looked up once (the layouts' properties and enum lookups are slow per call).
+        rl, wl = self._read_layout, self._write_layout
+        self._stride = rl.float_stride
+        self._c_pos, self._c_ang = rl[_BF.POSITION][0], rl[_BF.ANGLE][0]
+        self._c_vel, self._c_avel = rl[_BF.VELOCITY][0], rl[_BF.ANGULAR_VELOCITY][0]
+        self._w_vel, self._w_avel = wl[_BF.VELOCITY][0], wl[_BF.ANGULAR_VELOCITY][0]
+        # The write record (velocity, angular velocity) is one contiguous run of the read record.
+        self._w_from_state = (self._c_avel == self._c_vel + 2 and self._w_vel == 0 and self._w_avel == 2
+                              and wl.float_stride == 3)
+        # Flat indices into ``state`` of every robot's x, y, angle (one gather instead of three slices).
+        self._pose_idx = (self.robot_rows[:, None] * self._stride
+                          + np.array([self._c_pos, self._c_pos + 1, self._c_ang])).ravel()
+        al = self._arb_layout
+        self._a_int_stride, self._a_float_stride = al.int_stride, al.float_stride
+        self._a_ids = [al[_AF.BODY_A_ID][0], al[_AF.BODY_B_ID][0]]
+        self._a_pa, self._a_pb = al[_AF.POINT_A_1][0], al[_AF.POINT_B_1][0]
+        self._poses: np.ndarray | None = None
         self.read()
 
     # -- construction -------------------------------------------------------------------------------
@@ -131,25 +148,33 @@ class Physics:
         self._buf.clear()
         batch.get_space_bodies(self.space, _READ, self._buf)
         self.state[:] = np.frombuffer(self._buf.float_buf()).reshape(self.n_bodies, -1)
+        self._poses = None
 
-    def _col(self, field: batch.BodyFields, layout: batch.Layout = None) -> slice:  # type: ignore[assignment]
-        off, size = (self._read_layout if layout is None else layout)[field]
-        return slice(off, off + size)
+    @property
+    def poses(self) -> np.ndarray:
+        """The robot poses ``(n, 3)`` as of the last :meth:`read`, computed once (shared: do not modify)."""
+        p = self._poses
+        if p is None:
+            p = self.state.take(self._pose_idx).reshape(self.n, 3)
+            p[:, 2] = (p[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+            self._poses = p
+        return p
 
     def robot_poses(self) -> np.ndarray:
-        rows = self.state[self.robot_rows]
-        pos, ang = rows[:, self._col(_BF.POSITION)], rows[:, self._col(_BF.ANGLE)]
-        return np.column_stack([pos, (ang + np.pi) % (2.0 * np.pi) - np.pi])
+        return self.poses.copy()
 
     def robot_velocities(self) -> np.ndarray:
         rows = self.state[self.robot_rows]
-        return np.column_stack([rows[:, self._col(_BF.VELOCITY)], rows[:, self._col(_BF.ANGULAR_VELOCITY)]])
+        v, a = self._c_vel, self._c_avel
+        if a == v + 2:
+            return rows[:, v : v + 3]
+        return np.column_stack([rows[:, v : v + 2], rows[:, a : a + 1]])
 
     def puck_positions(self) -> np.ndarray:
-        return self.state[self.puck_rows][:, self._col(_BF.POSITION)].copy()
+        return self.state[self.puck_rows, self._c_pos : self._c_pos + 2]
 
     def puck_velocities(self) -> np.ndarray:
-        return self.state[self.puck_rows][:, self._col(_BF.VELOCITY)].copy()
+        return self.state[self.puck_rows, self._c_vel : self._c_vel + 2]
 
     def step(self, v_world: np.ndarray, w: np.ndarray, puck_v: np.ndarray | None, dt: float,
              substeps: int) -> np.ndarray:
@@ -160,13 +185,18 @@ class Physics:
         contacts at the end of the tick as ``(k, 7)`` rows ``body_a_row,
         body_b_row, first_contact, ax, ay, bx, by`` (native rows; -1 for static).
         """
-        w_lay = self._write_layout
-        self._write[:, self._col(_BF.VELOCITY, w_lay)] = self.state[:, self._col(_BF.VELOCITY)]
-        self._write[:, self._col(_BF.ANGULAR_VELOCITY, w_lay)] = self.state[:, self._col(_BF.ANGULAR_VELOCITY)]
-        self._write[self.robot_rows, self._col(_BF.VELOCITY, w_lay)] = v_world
-        self._write[self.robot_rows, self._col(_BF.ANGULAR_VELOCITY, w_lay)] = w[:, None]
+        wr, st = self._write, self.state
+        cv, ca, wv, wa = self._c_vel, self._c_avel, self._w_vel, self._w_avel
+        if self._w_from_state:
+            wr[:] = st[:, cv : cv + 3]
+        else:
+            wr[:, wv : wv + 2] = st[:, cv : cv + 2]
+            wr[:, wa] = st[:, ca]
+        rr = self.robot_rows
+        wr[rr, wv : wv + 2] = v_world
+        wr[rr, wa] = w
         if puck_v is not None:
-            self._write[self.puck_rows, self._col(_BF.VELOCITY, w_lay)] = puck_v
+            wr[self.puck_rows, wv : wv + 2] = puck_v
         self._wbuf.set_float_buf(self._write)
         batch.set_space_bodies(self.space, _WRITE, self._wbuf)
         h = dt / substeps
@@ -179,16 +209,14 @@ class Physics:
         self._abuf.clear()
         batch.get_space_arbiters(self.space, _ARB, self._abuf)
         ints = np.frombuffer(self._abuf.int_buf(), dtype=np.uintp)
-        lay = self._arb_layout
-        k = ints.shape[0] // lay.int_stride
+        k = ints.shape[0] // self._a_int_stride
         if k == 0:
             return np.empty((0, 6))
-        ints = ints.reshape(k, lay.int_stride)
-        floats = np.frombuffer(self._abuf.float_buf()).reshape(k, lay.float_stride)
-        ab = ints[:, [lay[_AF.BODY_A_ID][0], lay[_AF.BODY_B_ID][0]]]
+        ints = ints.reshape(k, self._a_int_stride)
+        floats = np.frombuffer(self._abuf.float_buf()).reshape(k, self._a_float_stride)
+        ab = ints[:, self._a_ids]
         kinds = self._kind_of_ids(ab.ravel()).reshape(k, 2)
-        pa = lay[_AF.POINT_A_1][0]
-        pb = lay[_AF.POINT_B_1][0]
+        pa, pb = self._a_pa, self._a_pb
         out = np.empty((k, 6))
         out[:, 0:2] = kinds
         out[:, 2:4] = floats[:, pa : pa + 2]
@@ -219,5 +247,5 @@ class Physics:
         body.position = (float(xy[0]), float(xy[1]))
         body.velocity = (float(v[0]), float(v[1]))
         row = self.puck_rows[j]
-        self.state[row, self._col(_BF.POSITION)] = xy
-        self.state[row, self._col(_BF.VELOCITY)] = v
+        self.state[row, self._c_pos : self._c_pos + 2] = xy
+        self.state[row, self._c_vel : self._c_vel + 2] = v

@@ -46,47 +46,79 @@ class SensorModel:
         self._ir_origins = geom.ir_origins
         max_ir = float(hw.ir_range.max()) if hw.ir_range.size else cfg.sensors.ir_range
         self.pair_reach = geom.tip + max_ir + self.footprint_dx + self.footprint_r + 0.05
+        # Per-run constants of the hot paths.
+        self._ob0, self._ob1 = self._ir_origins[:, 0].copy(), self._ir_origins[:, 1].copy()
+        self._ray_c, self._ray_s = np.cos(self.ray_angles), np.sin(self.ray_angles)
+        g = geom
+        self._fork_mid = (g.front + g.tip) / 2.0
+        self._fork_reach = g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius
+        self._beam_half = g.fork_gap / 2.0 + 0.5 * g.puck_radius
+        self._jaw_x, self._throat_hi, self._throat_lo = g.jaw_x, g.throat_x + g.puck_radius, g.front - g.puck_radius
+        self._arena_hi = np.array([cfg.arena.width, cfg.arena.height])[:, None, None]
+        # Per ray channel (sensor-major: h = sensor * k + ray): its sensor's body-frame origin and its angle.
+        k = self.ray_angles.shape[0]
+        self._n_ch = 2 * k
+        self._ch_b0 = np.repeat(self._ob0, k)[:, None]
+        self._ch_b1 = np.repeat(self._ob1, k)[:, None]
+        self._ch_ca = np.tile(self._ray_c, 2)[:, None]
+        self._ch_sa = np.tile(self._ray_s, 2)[:, None]
+        self._footprint_r2 = self.footprint_r ** 2
+        self._tip_x = g.front + 0.6 * g.fork_length
+        self._rear_x = -g.chassis_length / 4.0
 
     # -- forward IR ---------------------------------------------------------------------------------
-    def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator) -> np.ndarray:
+    def ir(self, poses: np.ndarray, tree: cKDTree | None, rng: np.random.Generator,
+           cs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Forward IR ranges ``(n, 2)``; ``cs`` may pass the cosines and sines of the headings."""
         n = poses.shape[0]
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        ob = self._ir_origins  # (2, 2) body frame
-        ox = poses[:, 0, None] + c[:, None] * ob[None, :, 0] - s[:, None] * ob[None, :, 1]  # (n, 2)
-        oy = poses[:, 1, None] + s[:, None] * ob[None, :, 0] + c[:, None] * ob[None, :, 1]
-        ca, sa = np.cos(self.ray_angles), np.sin(self.ray_angles)
-        dx = (c[:, None] * ca - s[:, None] * sa)[:, None, :]  # (n, 1, k): both sensors point forward
-        dy = (s[:, None] * ca + c[:, None] * sa)[:, None, :]
-        ox3, oy3 = ox[:, :, None], oy[:, :, None]  # (n, 2, 1)
+        c, s = (np.cos(poses[:, 2]), np.sin(poses[:, 2])) if cs is None else cs
+        x, y = poses[:, 0], poses[:, 1]
+        # Every ray is a channel h = sensor * k + ray (rows) of every robot (columns), and z stacks the
+        # ray origins' x, y and directions' x, y: the arithmetic is elementwise on equal shapes (cheap).
+        b0, b1, ca, sa = self._ch_b0, self._ch_b1, self._ch_ca, self._ch_sa  # (h, 1)
+        z = np.empty((4, self._n_ch, n))
+        np.subtract(x + c * b0, s * b1, out=z[0])  # origins in the world frame
+        np.add(y + s * b0, c * b1, out=z[1])
+        np.subtract(c * ca, s * sa, out=z[2])  # both sensors point forward
+        np.add(s * ca, c * sa, out=z[3])
+        o = z[:2]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ix, iy = 1.0 / dx, 1.0 / dy  # +-inf along an axis the ray does not move on
+            inv = 1.0 / z[2:]  # +-inf along an axis the ray does not move on
             # Exit distance from the walled box [0, W] x [0, H]: the larger slab distance on each axis.
-            tx = np.fmax(-ox3 * ix, (self.cfg.arena.width - ox3) * ix)
-            ty = np.fmax(-oy3 * iy, (self.cfg.arena.height - oy3) * iy)
-        dist = np.maximum(np.fmin(tx, ty), 0.0)  # (n, 2, k)
+            t = np.fmax(-o * inv, (self._arena_hi - o) * inv)
+        dist = np.maximum(np.fmin(t[0], t[1]), 0.0)  # (h, n)
         if self.obstacles.shape[0]:
-            o = np.stack([np.broadcast_to(ox3, dist.shape), np.broadcast_to(oy3, dist.shape)], axis=-1).reshape(-1, 2)
-            d = np.stack([np.broadcast_to(dx, dist.shape), np.broadcast_to(dy, dist.shape)], axis=-1).reshape(-1, 2)
-            dist = np.minimum(dist, ray_boxes(o, d, self.obstacles).reshape(dist.shape))
+            rays = z.reshape(4, -1)
+            dist = np.minimum(dist, ray_boxes(rays[:2].T, rays[2:].T, self.obstacles).reshape(dist.shape))
         if n > 1:
             src, dst = self._robot_pairs(poses, tree)
             if src.shape[0]:
-                cx = poses[dst, 0] + self.footprint_dx * c[dst]
-                cy = poses[dst, 1] + self.footprint_dx * s[dst]
-                # Rays of robot src (2 sensors x k rays) against the footprint circle of robot dst.
-                dxs, dys = dx[src], dy[src]
-                ocx = cx[:, None, None] - ox3[src]
-                ocy = cy[:, None, None] - oy3[src]
-                t_ca = ocx * dxs + ocy * dys
+                # Rays of robot src against the footprint circle of robot dst (pairs in columns).
+                fdx = self.footprint_dx
+                zs = z[:, :, src]  # (4, h, m)
+                ocx = (x + fdx * c)[dst] - zs[0]
+                ocy = (y + fdx * s)[dst] - zs[1]
+                t_ca = ocx * zs[2] + ocy * zs[3]
                 d2 = ocx * ocx + ocy * ocy - t_ca * t_ca
-                r2 = self.footprint_r ** 2
+                r2 = self._footprint_r2
                 half = np.sqrt(np.maximum(r2 - d2, 0.0))
                 hit = np.where((d2 <= r2) & (t_ca + half >= 0.0), np.maximum(t_ca - half, 0.0), np.inf)
                 # src is sorted: reduce each robot's run of pairs to its nearest hit per ray.
-                starts = np.flatnonzero(np.concatenate([[True], src[1:] != src[:-1]]))
+                first = np.empty(src.shape[0], dtype=bool)
+                first[0] = True
+                np.not_equal(src[1:], src[:-1], out=first[1:])
+                starts = np.flatnonzero(first)
                 rows = src[starts]
-                dist[rows] = np.minimum(dist[rows], np.minimum.reduceat(hit, starts, axis=0))
-        ranges = dist.min(axis=2)
+                dist[:, rows] = np.minimum(dist[:, rows], np.minimum.reduceat(hit, starts, axis=1))
+        # The nearest of each sensor's rays, as (n, 2) (written through the transpose).
+        per_ray = dist.reshape(2, -1, n)
+        ranges = np.empty((n, 2))
+        if per_ray.shape[1] == 1:
+            ranges.T[:] = per_ray[:, 0]
+        else:
+            np.minimum(per_ray[:, 0], per_ray[:, 1], out=ranges.T)
+            for j in range(2, per_ray.shape[1]):
+                np.minimum(ranges.T, per_ray[:, j], out=ranges.T)
         sc = self.cfg.sensors
         if sc.ir_noise > 0:
             ranges = np.maximum(ranges + rng.normal(0.0, sc.ir_noise, size=ranges.shape), 0.0)
@@ -100,7 +132,7 @@ class SensorModel:
             x, y = poses[:, 0], poses[:, 1]
             d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
             close = d2 <= self.pair_reach**2
-            np.fill_diagonal(close, False)
+            close.ravel()[:: x.shape[0] + 1] = False  # no robot pairs with itself
             return np.nonzero(close)
         pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
         src = np.concatenate([pairs[:, 0], pairs[:, 1]])
@@ -110,25 +142,30 @@ class SensorModel:
 
     # -- break-beams ----------------------------------------------------------------------------------
     def beams(self, poses: np.ndarray, puck_xy: np.ndarray, loose: np.ndarray, carried_by: np.ndarray,
-              puck_tree: cKDTree | None) -> tuple[np.ndarray, np.ndarray]:
+              puck_tree: cKDTree | None,
+              cs: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Beam states ``(n, 2)`` and, per robot, the loose puck in its throat (-1 if none)."""
         n = poses.shape[0]
         beams = np.zeros((n, 2), dtype=bool)
-        in_throat = np.full(n, -1, dtype=np.int64)
+        in_throat = np.empty(n, dtype=np.int64)
+        in_throat.fill(-1)
         carrier = carried_by[carried_by >= 0]
-        beams[carrier, BEAM_THROAT] = True
-        beams[carrier, BEAM_JAW] = False
+        if carrier.shape[0]:
+            beams[carrier, BEAM_THROAT] = True
+            beams[carrier, BEAM_JAW] = False
         if n == 0 or puck_xy.shape[0] == 0:
             return beams, in_throat
-        g = self.geom
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        mid = (g.front + g.tip) / 2.0
-        reach = g.fork_length / 2.0 + g.fork_gap / 2.0 + g.puck_radius
+        c, s = (np.cos(poses[:, 2]), np.sin(poses[:, 2])) if cs is None else cs
+        mid = self._fork_mid
+        reach = self._fork_reach
         if puck_tree is None:
             fx = poses[:, 0] + mid * c
             fy = poses[:, 1] + mid * s
-            d2 = (fx[:, None] - puck_xy[None, :, 0]) ** 2 + (fy[:, None] - puck_xy[None, :, 1]) ** 2
-            robot, puck = np.nonzero((d2 <= reach * reach) & loose[None, :])
+            ddx = fx[:, None] - puck_xy[:, 0]
+            ddy = fy[:, None] - puck_xy[:, 1]
+            close = ddx * ddx + ddy * ddy <= reach * reach
+            close &= loose
+            robot, puck = close.nonzero()
         else:
             fork_center = poses[:, :2] + mid * np.column_stack([c, s])
             lists = puck_tree.query_ball_point(fork_center, reach)
@@ -143,20 +180,23 @@ class SensorModel:
             return beams, in_throat
         dxp = puck_xy[puck, 0] - poses[robot, 0]
         dyp = puck_xy[puck, 1] - poses[robot, 1]
-        lx = c[robot] * dxp + s[robot] * dyp
-        ly = -s[robot] * dxp + c[robot] * dyp
-        r = g.puck_radius
-        between = np.abs(ly) < g.fork_gap / 2.0 + 0.5 * r
-        jaw = between & (np.abs(lx - g.jaw_x) < r)
-        throat = between & (lx < g.throat_x + r) & (lx > g.front - r)
+        cr, sr = c[robot], s[robot]
+        lx = cr * dxp + sr * dyp
+        ly = -sr * dxp + cr * dyp
+        r = self.geom.puck_radius
+        between = np.abs(ly) < self._beam_half
+        jaw = between & (np.abs(lx - self._jaw_x) < r)
+        throat = between & (lx < self._throat_hi) & (lx > self._throat_lo)
         beams[robot[jaw], BEAM_JAW] = True
         beams[robot[throat], BEAM_THROAT] = True
         # The puck deepest in the throat is the one a grasp takes.
-        if throat.any():
+        if np.count_nonzero(throat):
             tr, tp, tx = robot[throat], puck[throat], lx[throat]
             order = np.lexsort((tx, tr))
             tr, tp = tr[order], tp[order]
-            first = np.concatenate([[True], tr[1:] != tr[:-1]])
+            first = np.empty(tr.shape[0], dtype=bool)
+            first[0] = True
+            np.not_equal(tr[1:], tr[:-1], out=first[1:])
             in_throat[tr[first]] = tp[first]
         return beams, in_throat
 
@@ -173,15 +213,25 @@ class SensorModel:
 
     # -- contacts -------------------------------------------------------------------------------------
     def switches_from_contacts(self, poses: np.ndarray, robot_idx: np.ndarray, points: np.ndarray,
-                               bump: np.ndarray, tips: np.ndarray) -> None:
-        """OR the contacts of robots ``robot_idx`` at world ``points`` into ``bump``/``tips``."""
+                               bump: np.ndarray, tips: np.ndarray,
+                               cs: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """OR the contacts of robots ``robot_idx`` at world ``points`` into ``bump``/``tips``.
+
+        ``cs`` may pass the cosines and sines of all robots' headings.
+        """
         if robot_idx.shape[0] == 0:
             return
-        local = to_body_frame(points, poses[robot_idx])
-        g = self.geom
-        x, y = local[:, 0], local[:, 1]
-        tip = x > g.front + 0.6 * g.fork_length
-        rear = x < -g.chassis_length / 4.0
+        if cs is None:
+            local = to_body_frame(points, poses[robot_idx])
+            x, y = local[:, 0], local[:, 1]
+        else:  # to_body_frame with the shared cos/sin (the same arithmetic)
+            c, s = cs[0][robot_idx], cs[1][robot_idx]
+            d = points - poses[robot_idx, :2]
+            dx, dy = d[:, 0], d[:, 1]
+            x = c * dx + s * dy
+            y = -s * dx + c * dy
+        tip = x > self._tip_x
+        rear = x < self._rear_x
         right = (y < 0.0).astype(np.int64)
         # Column of the switch each contact presses: bumps 0-3 as BUMP_*, then fork tips 4-5.
         col = np.where(tip, 4 + right, np.where(rear, BUMP_REAR_LEFT + right, BUMP_LEFT + right))

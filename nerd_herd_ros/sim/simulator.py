@@ -94,6 +94,7 @@ class Simulator:
         self.t = 0.0
         self.carried_by = np.full(self.p, -1, dtype=np.int64)  # per puck
         self.carrying = np.full(self.n, -1, dtype=np.int64)  # per robot
+        self._n_carried = 0  # pucks carried (the count of carrying >= 0)
         self.delivered = np.zeros(self.n, dtype=np.int64)
         self.grasps = np.zeros(self.n, dtype=np.int64)
         self.robot_collisions = 0
@@ -102,6 +103,7 @@ class Simulator:
         self.command_stats = CommandStats(per_robot_non_finite=np.zeros(self.n, dtype=np.int64))
         self._in_throat = np.full(self.n, -1, dtype=np.int64)
         self._touching_pairs, self._touching_walls = set(), set()
+        self._cs_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         return self._observe(np.empty((0, 6)))
 
     def step(self, cmd: Command) -> Observation:
@@ -110,18 +112,28 @@ class Simulator:
         if cmd.n != self.n:
             raise ValueError(f"command has {cmd.n} rows, the world has {self.n} robots")
         v, w = self._validated(cmd)
-        poses = self.physics.robot_poses()
+        poses = self.physics.poses
         self._radio_out(cmd, poses)
         self._gripper(np.asarray(cmd.grip, dtype=bool), poses)
         v_act, w_act = self._actuate(v, w)
-        heading = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
-        v_world = heading * v_act[:, None]
+        c, s = self._cos_sin(poses)
+        v_world = np.empty((self.n, 2))
+        np.multiply(c, v_act, out=v_world[:, 0])
+        np.multiply(s, v_act, out=v_world[:, 1])
         contacts = self.physics.step(v_world, w_act, self._carried_velocity(poses, v_world, w_act), self.dt,
                                      self.cfg.physics_substeps)
         self.tick += 1
         self.t = self.tick * self.dt
         self._snap_carried()
         return self._observe(contacts)
+
+    def _cos_sin(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """cos and sin of the headings of ``poses`` (the physics' current poses: computed once per state)."""
+        cache = self._cs_cache
+        if cache is None or cache[0] is not poses:
+            cache = (poses, np.cos(poses[:, 2]), np.sin(poses[:, 2]))
+            self._cs_cache = cache
+        return cache[1], cache[2]
 
     def step_dict(self, actions: dict[str, dict[str, object]]) -> dict[str, Observation]:
         """PettingZoo-style step: ``{agent: {"v":..., "w":..., "grip":..., "tx": bytes|None}}``.
@@ -145,7 +157,7 @@ class Simulator:
         """Move robot ``i`` to a pose (scenario set-up: experiments with given initial conditions, tests)."""
         self.physics.place_robot(i, np.array([x, y, theta]))  # type: ignore[union-attr]
         if self.n > _TREE_ROBOTS:
-            self._tree = cKDTree(self.physics.robot_poses()[:, :2])  # type: ignore[union-attr]
+            self._tree = cKDTree(self.physics.poses[:, :2])  # type: ignore[union-attr]
 
     def place_puck(self, j: int, x: float, y: float) -> None:
         """Move loose puck ``j`` to a position (scenario set-up)."""
@@ -162,15 +174,16 @@ class Simulator:
         r = self.cfg.robots
         v = np.asarray(cmd.v, dtype=float)
         w = np.asarray(cmd.w, dtype=float)
-        bad = ~(np.isfinite(v) & np.isfinite(w))
-        if bad.any():
+        if not np.isfinite(np.add.reduce(v) + np.add.reduce(w)):  # a nan or inf (or an overflowing sum)
+            bad = ~(np.isfinite(v) & np.isfinite(w))
             self.command_stats.non_finite += int(bad.sum())
             self.command_stats.per_robot_non_finite += bad
             v = np.where(bad, 0.0, v)
             w = np.where(bad, 0.0, w)
-        vc = np.clip(v, -r.max_speed, r.max_speed)
-        wc = np.clip(w, -r.max_turn_rate, r.max_turn_rate)
-        self.command_stats.clamped += int(((vc != v) | (wc != w)).sum())
+        # np.minimum(np.maximum(...)) is np.clip on finite values without its Python overhead.
+        vc = np.minimum(np.maximum(v, -r.max_speed), r.max_speed)
+        wc = np.minimum(np.maximum(w, -r.max_turn_rate), r.max_turn_rate)
+        self.command_stats.clamped += int(np.count_nonzero((vc != v) | (wc != w)))
         return vc, wc
 
     def _actuate(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -180,19 +193,24 @@ class Simulator:
         v_act = v * self.hw.speed_gain * (1.0 + g.normal(0.0, a.speed_noise, size=self.n))
         w_act = w * self.hw.steer_gain + self.hw.drift * v_act + g.normal(0.0, a.turn_noise, size=self.n)
         stop = ~moving | self.fallen
+        if not stop.any():
+            return v_act, w_act
         return np.where(stop, 0.0, v_act), np.where(stop, 0.0, w_act)
 
     def _radio_out(self, cmd: Command, poses: np.ndarray) -> None:
-        tx = np.asarray(cmd.tx, dtype=bool) & ~self.fallen
+        tx = np.asarray(cmd.tx, dtype=bool)
         if not tx.any():
             return
-        senders = np.flatnonzero(tx)
+        senders = np.flatnonzero(tx & ~self.fallen)
         packets = np.asarray(cmd.tx_packets, dtype=np.uint8)[senders]
         self.medium.transmit(self.tick, senders, packets, poses[:, :2], self._tree, self.rngs["radio"])
 
     # -- gripper ------------------------------------------------------------------------------------
     def _gripper(self, grip: np.ndarray, poses: np.ndarray) -> None:
-        drop = (~grip) & (self.carrying >= 0)
+        if not (self._n_carried or np.count_nonzero(grip)):
+            return
+        holding = self.carrying >= 0
+        drop = (~grip) & holding
         for i in np.flatnonzero(drop):
             j = int(self.carrying[i])
             xy = poses[i, :2] + rotate(self.geom.carry_offset, poses[i, 2])
@@ -200,6 +218,7 @@ class Simulator:
             self.physics.place_puck(j, xy, np.zeros(2))  # type: ignore[union-attr]
             self.carried_by[j] = -1
             self.carrying[i] = -1
+            self._n_carried -= 1
             if points_in_boxes(xy[None, :], self.home)[0]:
                 self.delivered[i] += 1
         take = grip & (self.carrying < 0) & (self._in_throat >= 0)
@@ -209,6 +228,7 @@ class Simulator:
                 continue
             self.carried_by[j] = i
             self.carrying[i] = j
+            self._n_carried += 1
             self.grasps[i] += 1
             self.physics.set_puck_carried(j, True)  # type: ignore[union-attr]
 
@@ -216,18 +236,18 @@ class Simulator:
         if self.p == 0:
             return None
         loose_v = self.physics.puck_velocities()  # type: ignore[union-attr]
-        held = self.carried_by >= 0
-        if held.any():
+        if self._n_carried:
+            held = self.carried_by >= 0
             i = self.carried_by[held]
             arm = rotate(self.geom.carry_offset, poses[i, 2])
             loose_v[held] = v_world[i] + w[i, None] * np.column_stack([-arm[:, 1], arm[:, 0]])
         return loose_v
 
     def _snap_carried(self) -> None:
-        held = np.flatnonzero(self.carried_by >= 0)
-        if held.size == 0:
+        if not self._n_carried:
             return
-        poses = self.physics.robot_poses()  # type: ignore[union-attr]
+        held = np.flatnonzero(self.carried_by >= 0)
+        poses = self.physics.poses  # type: ignore[union-attr]
         vel = self.physics.robot_velocities()  # type: ignore[union-attr]
         for j in held:
             i = int(self.carried_by[j])
@@ -238,21 +258,23 @@ class Simulator:
     def _observe(self, contacts: np.ndarray) -> Observation:
         ph = self.physics
         assert ph is not None
-        poses = ph.robot_poses()
+        poses = ph.poses
         n = self.n
         tree = cKDTree(poses[:, :2]) if n > _TREE_ROBOTS else None
         self._tree = tree  # poses do not change until the next step: the radio reuses it
         g = self.rngs["sensors"]
-        self.fallen |= points_in_boxes(poses[:, :2], self.edges) if self.edges.size else False
-        ir = self.sensors.ir(poses, tree, g) if n else np.empty((0, 2))
+        if self.edges.size:
+            self.fallen |= points_in_boxes(poses[:, :2], self.edges)
+        cs = self._cos_sin(poses)
+        ir = self.sensors.ir(poses, tree, g, cs) if n else np.empty((0, 2))
         puck_xy = ph.puck_positions()
         loose = self.carried_by < 0
         puck_tree = cKDTree(puck_xy) if self.p and self.p * n > _TREE_PAIRS else None
-        beam, self._in_throat = self.sensors.beams(poses, puck_xy, loose, self.carried_by, puck_tree)
+        beam, self._in_throat = self.sensors.beams(poses, puck_xy, loose, self.carried_by, puck_tree, cs)
         ground = self.sensors.ground(poses)
         bump = np.zeros((n, 4), dtype=bool)
         tips = np.zeros((n, 2), dtype=bool)
-        self._contacts(contacts, poses, bump, tips)
+        self._contacts(contacts, poses, bump, tips, cs)
         new_fix = self.fixes.update(self.t, poses, self.rngs["position"])
         rx_robot, rx_packets = self.medium.deliver(self.tick)
         return Observation(
@@ -270,25 +292,30 @@ class Simulator:
             rx_packets=rx_packets,
         )
 
-    def _contacts(self, contacts: np.ndarray, poses: np.ndarray, bump: np.ndarray, tips: np.ndarray) -> None:
+    def _contacts(self, contacts: np.ndarray, poses: np.ndarray, bump: np.ndarray, tips: np.ndarray,
+                  cs: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         if contacts.shape[0] == 0:
             self._touching_pairs, self._touching_walls = set(), set()
             return
-        ka = contacts[:, 0].astype(np.int64)
-        kb = contacts[:, 1].astype(np.int64)
-        rr = (ka >= 0) & (kb >= 0)
-        rw = ((ka >= 0) & (kb == -1)) | ((kb >= 0) & (ka == -1))
+        kab = contacts[:, :2].astype(np.int64)
+        ka, kb = kab[:, 0], kab[:, 1]
+        lo, hi = np.minimum(ka, kb), np.maximum(ka, kb)
+        # Robot-robot: both >= 0; robot-wall: one >= 0 and the other -1 (static); pucks are <= -2.
+        rr = lo >= 0
+        rw = (lo == -1) & (hi >= 0)
         # A collision is a touching pair that was not touching at the end of the previous tick.
-        pairs = set((np.minimum(ka[rr], kb[rr]) * self.n + np.maximum(ka[rr], kb[rr])).tolist())
-        walls = set(np.where(ka[rw] >= 0, ka[rw], kb[rw]).tolist())
+        pairs = set((lo[rr] * self.n + hi[rr]).tolist())
+        walls = set(hi[rw].tolist())
         self.robot_collisions += len(pairs - self._touching_pairs)
         self.wall_contacts += len(walls - self._touching_walls)
         self._touching_pairs, self._touching_walls = pairs, walls
-        a_side = (ka >= 0) & (kb >= -1)
-        b_side = (kb >= 0) & (ka >= -1)
+        # Contacts of a robot with anything but a puck press its switches (robot-robot pairs: both sides).
+        touch = lo >= -1
+        a_side = touch & (ka >= 0)
+        b_side = touch & (kb >= 0)
         idx = np.concatenate([ka[a_side], kb[b_side]])
         pts = np.concatenate([contacts[a_side, 2:4], contacts[b_side, 4:6]])
-        self.sensors.switches_from_contacts(poses, idx, pts, bump, tips)
+        self.sensors.switches_from_contacts(poses, idx, pts, bump, tips, cs)
 
     def ground_truth(self) -> GroundTruth:
         ph = self.physics
@@ -298,7 +325,7 @@ class Simulator:
             t=self.t,
             tick=self.tick,
             poses=ph.robot_poses(),
-            velocities=ph.robot_velocities(),
+            velocities=ph.robot_velocities().copy(),
             puck_xy=puck_xy,
             puck_carrier=self.carried_by.copy(),
             puck_in_home=points_in_boxes(puck_xy, self.home) & (self.carried_by < 0),
