@@ -663,3 +663,32 @@ def test_night_time_condition_and_clock_events_per_robot() -> None:
     assert night == [False] * 10 + [True] * 5 + [False]
     assert asleep.index(True) == 10 and sum(asleep) == 1
     assert woke_home.index(True) == 15 and woke_away.index(True) == 15
+
+
+@pytest.mark.parametrize(
+    ("hysteresis", "expected"),
+    [(0.0, [False, True, False, False]), (0.2, [False, True, True, False])],
+)
+def test_near_intruder_hysteresis(hysteresis: float, expected: list[bool]) -> None:
+    """On at intruder_radius (0.9 m), off only beyond intruder_radius + intruder_hysteresis."""
+    p = build(BehaviorParams, {"conditions": {"intruder_radius": 0.9, "intruder_hysteresis": hysteresis}})
+    st = fresh_state(1, p)
+    near = None
+    seen = []
+    for k, d in enumerate([1.0, 0.85, 1.0, 1.15]):
+        st.update(observation(1, float(k), pose=[[1.0, 1.0, 0.0]], heard=[(0, 9, 1.0 + d, 1.0, 0)]),
+                  np.zeros(1), np.zeros(1))
+        c = evaluate(st, p, near)
+        near = c["near-intruder?"]
+        seen.append(bool(near[0]))
+    assert seen == expected
+
+
+def test_controller_carries_the_near_intruder_hysteresis_between_ticks() -> None:
+    p = build(BehaviorParams, {"conditions": {"intruder_radius": 0.9, "intruder_hysteresis": 0.2}})
+    ctl = make_controller("learned", 1, params=p, rng=np.random.default_rng(0))
+    seen = []
+    for k, d in enumerate([1.0, 0.85, 1.0, 1.15]):
+        ctl.step(observation(1, 0.1 * k, pose=[[1.0, 1.0, 0.0]], heard=[(0, 9, 1.0 + d, 1.0, 0)]))
+        seen.append(bool(ctl.condition_values["near-intruder?"][0]))
+    assert seen == [False, True, True, False]

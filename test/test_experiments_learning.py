@@ -167,3 +167,16 @@ def test_reanalyse_reproduces_the_summary(tiny_run) -> None:
     assert after["headline"]["percent_correct"] == before["headline"]["percent_correct"]
     assert after["timing"]["trials_s"] == before["timing"]["trials_s"]
     assert again.analysis.verdict == before["verdict"]
+
+
+def test_learner_and_behavior_hooks_merge_over_the_trial_config() -> None:
+    from nerd_herd_ros.experiments.learning import DEFAULT_OPTIONS, behavior_config, learner_config
+
+    cfg = dict(DEFAULT_OPTIONS, strategy="progress", learner={"credit": "run", "progress.period": 2.0},
+               behavior={"conditions.intruder_hysteresis": 0.2})
+    lc = learner_config(cfg)
+    assert lc["strategy"] == "progress" and lc["credit"] == "run" and lc["progress"]["period"] == 2.0
+    assert lc["clock"]["day_length"] == DEFAULT_OPTIONS["day"]
+    bc = behavior_config(cfg)
+    assert bc["conditions"] == {"intruder_radius": DEFAULT_OPTIONS["intruder_radius"], "intruder_hysteresis": 0.2}
+    assert "credit" not in learner_config(dict(DEFAULT_OPTIONS, strategy="progress"))

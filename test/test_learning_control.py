@@ -228,3 +228,74 @@ def test_construction_errors_are_clear() -> None:
         Learner(-1)
     with pytest.raises(ConfigError, match="patience"):
         Learner(1, LearnerParams(progress=ProgressParams(period=2.0, intruder_patience=1.0)))
+
+
+# ----------------------------------------------------------------------------- run credit (credit="run")
+C0010 = parse_condition("0010")
+
+
+def _run_learner(**extra: object) -> One:
+    from nerd_herd_ros.params import build
+
+    return One(params=build(LearnerParams, {"strategy": "heterogeneous", "credit": "run", **extra}))
+
+
+def test_run_credit_reaches_every_condition_the_behavior_ran_in() -> None:
+    """Wandering out of home (0010) past another robot (1000) to a puck in 0000: all three pairs earn E_p."""
+    one = _run_learner()
+    for c in (C0010, C0000, C1000):  # first visits: safe-wandering is untried everywhere, so it keeps running
+        assert one.tick(c) == SAFE_WANDERING
+    one.tick(C0000)  # re-entered: every behavior of 0000 but wandering is still untried -> homing (a new run)
+    assert one.learner.behaviors[0] == HOMING
+    one.tick(C0000, E_P)  # homing's run holds only 0000
+    p = one.learner.params
+    assert one.value(C0000, HOMING) == pytest.approx(50.0 + p.weight_events * p.events.grasped_puck)
+    assert one.value(C0010, SAFE_WANDERING) == one.value(C1000, SAFE_WANDERING) == 50.0
+
+
+def test_run_credit_versus_pair_credit() -> None:
+    def episode(credit: str) -> np.ndarray:
+        from nerd_herd_ros.params import build
+
+        one = One(params=build(LearnerParams, {"strategy": "heterogeneous", "credit": credit}))
+        for c in (C0010, C0000, C1000):
+            one.tick(c)
+        one.tick(C1000, E_P)
+        return one.learner.table()[0, :, SAFE_WANDERING]
+
+    p = LearnerParams()
+    gain = p.weight_events * p.events.grasped_puck
+    run, pair = episode("run"), episode("pair")
+    assert run[[C0010, C0000, C1000]] == pytest.approx(50.0 + gain)
+    assert pair[C1000] == pytest.approx(50.0 + gain) and pair[C0010] == pair[C0000] == 50.0
+
+
+@pytest.mark.parametrize(
+    ("between", "why"),
+    [((E_SLEEP,), "a day/night change of the clock starts a new run"),
+     ((), "a condition left longer ago than credit_window gets nothing")],
+)
+def test_run_credit_is_cut_by_the_clock_and_the_window(between: tuple[int, ...], why: str) -> None:
+    one = _run_learner(credit_window=2.0)
+    one.tick(C0010)
+    if between:
+        one.tick(C0000, *between)  # the clock event ends the run; wandering is selected again for 0000
+    else:
+        one.tick(C0000)
+        for _ in range(10):  # 5 s in 0000: 0010 is older than the 2 s window
+            one.tick(C0000)
+    one.tick(C0000, E_P)
+    assert one.value(C0010, SAFE_WANDERING) == 50.0, why
+    assert one.value(C0000, SAFE_WANDERING) > 50.0
+
+
+def test_q_learning_ignores_run_credit() -> None:
+    from nerd_herd_ros.params import build
+
+    a = One("q_learning", build(LearnerParams, {"strategy": "q_learning", "credit": "run"}))
+    b = One("q_learning", build(LearnerParams, {"strategy": "q_learning", "credit": "pair"}))
+    for one in (a, b):
+        for c in (C0010, C0000, C1000):
+            one.tick(c)
+        one.tick(C1000, E_GD)
+    assert np.array_equal(a.learner.table(), b.learner.table())

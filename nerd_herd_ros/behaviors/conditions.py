@@ -10,7 +10,8 @@ have-puck?           the gripper holds a puck
 crowded?             at least ``crowded_count`` known robots within ``crowded_radius``
 behind-kin?          a kin robot ahead (bearing within ±``behind_kin_angle``) within ``behind_kin_range``
 sense-puck?          a loose puck between the prongs: jaw beam broken, or throat beam without a held puck
-near-intruder?       any known robot within ``intruder_radius`` (section 8.2)
+near-intruder?       any known robot within ``intruder_radius``; once true, stays true until none is
+                     within ``intruder_radius + intruder_hysteresis`` (section 8.2)
 night-time?          the circadian clock says night
 ground-lost?         a down-pointing IR does not see the floor (Algorithm 5.2)
 obstacle-near?       IR within ``avoid.ir_threshold``, or a bump / fork-tip contact
@@ -81,8 +82,9 @@ class Conditions(Mapping[str, np.ndarray]):
     """
 
     def __init__(self, values: dict[str, np.ndarray], nb: Neighbors, heading: np.ndarray, holding: np.ndarray,
-                 known: np.ndarray, params: BehaviorParams) -> None:
+                 known: np.ndarray, params: BehaviorParams, near_before: np.ndarray | None = None) -> None:
         self._values = values
+        self._near_before = near_before
         self._nb = nb
         self._heading = heading
         self._holding = holding
@@ -105,11 +107,19 @@ class Conditions(Mapping[str, np.ndarray]):
             idx, _ = leader(nb, self._heading, self._holding, c.behind_kin_range, c.behind_kin_angle)
             return idx >= 0
         if name == "near-intruder?":
-            with np.errstate(invalid="ignore"):
-                return self.nearest_distance() <= c.intruder_radius  # nan (own position unknown) compares False
+            d = self.nearest_distance()
+            with np.errstate(invalid="ignore"):  # nan (own position unknown) compares False
+                near = d <= c.intruder_radius
+                if self._near_before is not None and c.intruder_hysteresis > 0:
+                    near |= self._near_before & (d <= c.intruder_radius + c.intruder_hysteresis)
+            return near
         if name == "alone?":
             return ~nb.known.any(axis=1)
         raise KeyError(name)
+
+    def computed(self, name: str) -> np.ndarray | None:
+        """The predicate's value if something read it this tick, else ``None`` (nothing is computed)."""
+        return self._values.get(name)
 
     def __getitem__(self, name: str) -> np.ndarray:
         v = self._values.get(name)
@@ -127,8 +137,12 @@ class Conditions(Mapping[str, np.ndarray]):
         return name in CONDITIONS
 
 
-def evaluate(state: RobotState, params: BehaviorParams) -> Conditions:
-    """All predicates of :data:`CONDITIONS` for this tick (the neighbour ones on first access)."""
+def evaluate(state: RobotState, params: BehaviorParams, near_before: np.ndarray | None = None) -> Conditions:
+    """All predicates of :data:`CONDITIONS` for this tick (the neighbour ones on first access).
+
+    ``near_before`` is the last computed near-intruder? (``(n,)`` bool), the
+    state of its hysteresis; ``None`` evaluates it without.
+    """
     sensors = state.sensors
     if sensors is None:
         raise RuntimeError("conditions.evaluate() before the first RobotState.update()")
@@ -145,7 +159,7 @@ def evaluate(state: RobotState, params: BehaviorParams) -> Conditions:
         "obstacle-near?": left | right,
         "position-known?": known.copy(),
     }
-    return Conditions(values, state.neighbors, state.heading.copy(), holding, known, params)
+    return Conditions(values, state.neighbors, state.heading.copy(), holding, known, params, near_before)
 
 
 def as_matrix(conditions: Mapping[str, np.ndarray]) -> np.ndarray:

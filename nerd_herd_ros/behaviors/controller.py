@@ -86,6 +86,7 @@ class Controller:
         self._home_distance: np.ndarray | None = np.full(n, np.nan)
         self._home_inputs: tuple[np.ndarray, np.ndarray] | None = None
         self._intruder_distance: np.ndarray | None = np.full(n, np.nan)
+        self._near_before = np.zeros(n, dtype=bool)  # near-intruder? when last computed (its hysteresis)
         self.output: Motion = Motion.idle(n)
         self.ticks = 0
 
@@ -137,7 +138,11 @@ class Controller:
         st = self.state
         st.update(obs, self._v, self._w)
         assert st.sensors is not None
-        values = cond.evaluate(st, self.params)
+        before = self.condition_values.computed("near-intruder?") if isinstance(
+            self.condition_values, cond.Conditions) else None
+        if before is not None:
+            self._near_before = before
+        values = cond.evaluate(st, self.params, self._near_before)
         ctx = Context(state=st, sensors=st.sensors, nb=st.neighbors, conditions=values, rng=self.rng, v_last=self._v)
         out = self.graph.step(ctx)
         v, w = self._command(out)

@@ -163,6 +163,13 @@ class ConditionParams:
         0.9, "near-intruder?: another robot (any puck state) within this distance, m (section 8.2).",
         low=0.0, high=_BIG,
     )
+    intruder_hysteresis: float = param(
+        0.0,
+        "near-intruder? stays true until no robot is within intruder_radius + this, m: a 1 Hz radio position "
+        "with centimetre noise otherwise toggles the predicate, and with it the learner's condition, every "
+        "few tenths of a second while another robot hovers at the radius (0: no hysteresis).",
+        low=0.0, high=_BIG,
+    )
 
 
 @dataclass

@@ -104,13 +104,38 @@ def world_config(config: dict[str, Any], start: str) -> dict[str, Any]:
 
 
 def behavior_config(config: dict[str, Any]) -> dict[str, Any]:
-    """The BehaviorParams mapping: home region and clock agree with the world and the learner."""
+    """The BehaviorParams mapping: home region and clock agree with the world and the learner.
+
+    ``config["behavior"]``, if present, is a (nested or dotted) BehaviorParams
+    mapping merged on top.
+    """
+    from nerd_herd_ros.params import merge_overrides
+
     home = float(config["home"])
-    return {
+    out = {
         "home": {"region": [0.0, 0.0, home, home]},
         "clock": {"day_length": float(config["day"]), "night_length": float(config["night"])},
         "conditions": {"intruder_radius": float(config["intruder_radius"])},
     }
+    extra = config.get("behavior")
+    return merge_overrides(out, extra) if extra else out
+
+
+def learner_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The LearnerParams mapping of one trial: its strategy and the experiment's clock.
+
+    ``config["learner"]``, if present, is a (nested or dotted) LearnerParams
+    mapping merged on top, e.g. ``{"credit": "pair"}`` for the ablation of
+    run credit.
+    """
+    from nerd_herd_ros.params import merge_overrides
+
+    out = {
+        "strategy": str(config["strategy"]),
+        "clock": {"day_length": float(config["day"]), "night_length": float(config["night"])},
+    }
+    extra = config.get("learner")
+    return merge_overrides(out, extra) if extra else out
 
 
 def _start_mode(config: dict[str, Any], seed: int) -> str:
@@ -200,9 +225,7 @@ class LearningExperiment(Experiment):
         start = _start_mode(config, seed)
         cfg = build(SimConfig, world_config(config, start))
         bparams = build(BehaviorParams, behavior_config(config))
-        lparams = build(LearnerParams, {"strategy": str(config["strategy"]),
-                                        "clock": {"day_length": float(config["day"]),
-                                                  "night_length": float(config["night"])}})
+        lparams = build(LearnerParams, learner_config(config))
         streams = rngmod.streams(seed)
         sim = Simulator(cfg)
         obs = sim.reset(seed)

@@ -172,6 +172,23 @@ class LearnerParams:
     )
     value_max: float = param(100.0, "Upper bound of A(c, b) (Table 8.4 rows peak at 100).", low=-1e6, high=1e6)
     clip_values: bool = param(True, "Keep A(c, b) within [value_min, value_max] while summing.")
+    credit: str = param(
+        "pair",
+        "Which pairs an event's reinforcement (R_E) is delivered to in the summation strategies. pair: only "
+        "the condition the running behavior was last selected in. run: every condition the running behavior "
+        "has executed in since it was started (a condition change that selects the same behavior again "
+        "continues it) within the last credit_window seconds; a switch to another behavior, a progress "
+        "estimator's termination or a day/night change of the clock starts a new run. Q-learning always credits "
+        "the pair (its update bootstraps).",
+        choices=("pair", "run"),
+    )
+    credit_window: float = param(
+        60.0,
+        "Seconds back over which run credit reaches (credit=run): a condition the run left longer ago than "
+        "this gets nothing.",
+        low=0.0,
+        high=1e6,
+    )
     events: EventRewardParams = field(default_factory=EventRewardParams)
     progress: ProgressParams = field(default_factory=ProgressParams)
     q_learning: QLearningParams = field(default_factory=QLearningParams)

@@ -20,6 +20,24 @@ The control algorithm, per robot:
    ``(0000, safe-wandering)``, not the new have-puck condition) -- the behavior
    is terminated, and one is selected for the *new* condition: an untried
    one if any, otherwise the best (see :mod:`.strategies`).
+
+   With ``credit="run"`` (an option of the summation strategies) the
+   reinforcement of an event (R_E) reaches every condition the running
+   behavior has executed in since it started, not only the last one.  The
+   thesis's robots execute one behavior until another is selected: when a
+   condition change selects the same behavior again, it has in fact kept
+   running, and the event it finally brings about (a puck found after
+   wandering out of home and past another robot) is the outcome of all of
+   that execution.  Crediting only the last condition leaves the conditions
+   that a behavior merely passes through -- at home by day, carrying a puck
+   into home, homing by night before resting -- without any reinforcement at
+   all, their rows tied at the initial value for ever.  A run ends when a
+   different behavior is selected, a progress estimator terminates it, or
+   the clock changes between day and night (a new phase of the task), and
+   reaches back at most
+   ``credit_window`` seconds.  This is a reproducer's reading of "the
+   current condition-behavior pair" (section 8.4), which the thesis does not
+   define for a behavior that spans several conditions.
 3. Between events, the progress estimators deliver their reinforcement to
    the running pair every evaluation period without terminating it, until
    their patience runs out ("updated asynchronously by any received learning
@@ -44,7 +62,7 @@ from nerd_herd_ros.params import build, to_mapping
 from .config import LearnerParams
 from .policy import percent_correct, top_ranked
 from .progress import ProgressEstimators
-from .space import N_BEHAVIORS, N_CONDITIONS, check_conditions, check_events
+from .space import E_BW, E_GW, E_SLEEP, N_BEHAVIORS, N_CONDITIONS, check_conditions, check_events
 from .strategies import Strategy, make_strategy
 
 
@@ -120,6 +138,9 @@ class Learner:
         self._behavior = np.full(n, -1, dtype=np.int64)
         self._condition = np.full(n, -1, dtype=np.int64)
         self._progress = ProgressEstimators(n, self._params.progress, self._params.reward_values)
+        # credit="run": when the running behavior last executed in each condition (nan: not in this run)
+        self._run_credit = self._params.credit == "run" and not self._strategy.bootstraps
+        self._run_seen = np.full((n, N_CONDITIONS), np.nan)
         self._t: float | None = None
         zeros = np.zeros(n, dtype=bool)
         self.last = StepReport(np.zeros(n), zeros.copy(), zeros.copy(), zeros.copy())
@@ -229,22 +250,41 @@ class Learner:
         rows = np.flatnonzero(terminated)
         if rows.size:
             r_event = self._strategy.event_reward(ev[rows])
-            self._strategy.reinforce(self._table, rows, self._condition[rows], self._behavior[rows], r_event, c[rows])
+            if self._run_credit:
+                self._credit_run(t, rows, r_event, c)
+            else:
+                self._strategy.reinforce(
+                    self._table, rows, self._condition[rows], self._behavior[rows], r_event, c[rows]
+                )
             reward[rows] += r_event
 
         started = terminated | ~running
         sel = np.flatnonzero(started)
         if sel.size:
+            previous = self._behavior[sel]
             choice = self._strategy.select(self._table, self._selections, sel, c[sel])
             self._behavior[sel] = choice
             self._condition[sel] = c[sel]
             self._selections[sel, c[sel], choice] += 1
             self._progress.restart(started, t, d_i, d_h)
+            clock = ev[sel][:, [E_GW, E_BW, E_SLEEP]].any(axis=1)
+            new_run = sel[(choice != previous) | clock | by_estimator[sel]]
+            self._run_seen[new_run] = np.nan
+            self._run_seen[sel, c[sel]] = t
 
         self._visits[np.arange(n), c] += 1
         self._t = t
         self.last = StepReport(reward=reward, terminated=terminated, by_estimator=by_estimator, started=started)
         return self._behavior.copy()
+
+    def _credit_run(self, t: float, rows: np.ndarray, reward: np.ndarray, conditions: np.ndarray) -> None:
+        """Deliver ``reward`` ``(k,)`` to every recent condition of each robot's running behavior."""
+        self._run_seen[rows, self._condition[rows]] = t  # the condition it ran in until now
+        k, cond = np.nonzero(t - self._run_seen[rows] <= self._params.credit_window)
+        robots = rows[k]
+        self._strategy.reinforce(
+            self._table, robots, cond, self._behavior[robots], reward[k], conditions[robots]
+        )
 
     # ------------------------------------------------------------ persistence
 
@@ -293,3 +333,4 @@ class Learner:
         self._visits[i] = visits
         self._behavior[i] = -1
         self._condition[i] = -1
+        self._run_seen[i] = np.nan

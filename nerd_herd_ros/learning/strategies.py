@@ -48,6 +48,7 @@ class Strategy(Protocol):
 
     name: str
     uses_progress: bool
+    bootstraps: bool  #: the update propagates value itself (Q-learning): events credit one pair only
 
     def initial_table(self, n: int) -> np.ndarray:
         """The ``(n, 16, 4)`` table every robot starts with."""
@@ -83,6 +84,7 @@ class SummationStrategy:
     def __init__(self, params: LearnerParams, uses_progress: bool) -> None:
         self.params = params
         self.uses_progress = uses_progress
+        self.bootstraps = False
         self.name = "progress" if uses_progress else "heterogeneous"
 
     def initial_table(self, n: int) -> np.ndarray:
@@ -115,6 +117,7 @@ class QLearningStrategy:
 
     name = "q_learning"
     uses_progress = False
+    bootstraps = True
 
     def __init__(self, params: LearnerParams, rng: np.random.Generator) -> None:
         if not isinstance(rng, np.random.Generator):
