@@ -31,6 +31,9 @@ from typing import Any
 import numpy as np
 
 from . import stats
+from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
+from .stats import fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
+from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
 #: How "moves per agent" is measured (thesis Figures 4-18, 4-19, 4-21 count moves in the discrete
 #: Interaction Modeler; the simulator here is continuous).
@@ -63,18 +66,6 @@ def world(side: float, n: int, start: str = "random", **sections: Mapping[str, A
     for key, value in sections.items():
         data[key] = {**data.get(key, {}), **dict(value)}
     return build(SimConfig, data)
-
-
-def own_rng(seed: int, key: int) -> np.random.Generator:
-    """A generator for the experiment's own draws (placement, headings), independent of the simulator's."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(key),)))
-
-
-def place(sim: Any, poses: np.ndarray) -> Any:
-    """Put every robot at ``poses`` ``(n, 3)`` (before the first step) and return the new observation."""
-    for i, (x, y, th) in enumerate(np.asarray(poses, dtype=float)):
-        sim.place_robot(i, float(x), float(y), float(th))
-    return sim.observe()
 
 
 def hex_cluster(n: int, spacing: float) -> np.ndarray:
@@ -238,30 +229,8 @@ def run_controller(sim: Any, ctl: Any, obs: Any, ticks: int, done: Callable[[Any
 # ------------------------------------------------------------------------------------------------ statistics
 
 
-def summary(values: Iterable[float]) -> dict[str, Any]:
-    """n, mean, std, 95 % CI, min, max of the finite values (plain dict for summary.json)."""
-    s = stats.summarize(list(values))
-    return {"n": s.n, "mean": s.mean, "std": s.std, "ci95": [s.ci_low, s.ci_high], "min": s.min, "max": s.max}
-
-
-def text(values: Iterable[float], fmt: str = ".1f", unit: str = "") -> str:
-    return stats.summarize(list(values)).text(fmt, unit)
-
-
-def holm(pvalues: Sequence[float]) -> list[float]:
-    """Holm's step-down adjusted p-values (family-wise error rate); ``nan`` stays ``nan``."""
-    p = np.asarray(pvalues, dtype=float)
-    out = np.full(p.shape, np.nan)
-    ok = np.flatnonzero(np.isfinite(p))
-    if ok.size == 0:
-        return out.tolist()
-    order = ok[np.argsort(p[ok])]
-    m = ok.size
-    running = 0.0
-    for rank, idx in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p[idx]))
-        out[idx] = running
-    return out.tolist()
+def text(values: Iterable[float], spec: str = ".1f", unit: str = "") -> str:
+    return stats.summarize(list(values)).text(spec, unit)
 
 
 def kruskal(samples: Sequence[Iterable[float]], alpha: float = stats.ALPHA) -> dict[str, Any]:
@@ -277,21 +246,6 @@ def kruskal(samples: Sequence[Iterable[float]], alpha: float = stats.ALPHA) -> d
     r = st.kruskal(*clean)
     p = float(r.pvalue)
     return {"test": "kruskal", "statistic": float(r.statistic), "p_value": p, "significant": bool(p < alpha)}
-
-
-def trend(x: Sequence[float], y: Sequence[float], alpha: float = stats.ALPHA) -> dict[str, Any]:
-    """Spearman's rank correlation of ``y`` with ``x`` (two-sided): does ``y`` grow with ``x``?"""
-    from scipy import stats as st
-
-    xa = np.asarray(x, dtype=float)
-    ya = np.asarray(y, dtype=float)
-    ok = np.isfinite(xa) & np.isfinite(ya)
-    if ok.sum() < 3 or np.ptp(xa[ok]) == 0 or np.ptp(ya[ok]) == 0:
-        return {"test": "spearman", "rho": math.nan, "p_value": math.nan, "significant": False, "n": int(ok.sum())}
-    r = st.spearmanr(xa[ok], ya[ok])
-    p = float(r.pvalue)
-    return {"test": "spearman", "rho": float(r.statistic), "p_value": p, "significant": bool(p < alpha),
-            "n": int(ok.sum())}
 
 
 def logrank(a: Sequence[float], a_censored: Sequence[bool], b: Sequence[float], b_censored: Sequence[bool],
@@ -329,23 +283,6 @@ def ratio_ci(num: Sequence[float], den: Sequence[float], seed: int = 0, draws: i
     return {"ratio": float(a.mean() / b.mean()), "ci_low": float(lo), "ci_high": float(hi)}
 
 
-def fmt(x: Any, spec: str = ".1f") -> str:
-    """A number, or an en dash for missing / non-finite."""
-    if x is None:
-        return "–"
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    return format(f, spec) if math.isfinite(f) else "–"
-
-
-def fmt_p(p: Any) -> str:
-    if p is None or not math.isfinite(float(p)):
-        return "n/a"
-    return "< 1e-4" if p < 1e-4 else f"{p:.2g}"
-
-
 def cell_text(values: Sequence[float], spec: str = ".1f") -> str:
     """``mean ± sd (lo–hi)`` for a markdown table cell."""
     s = stats.summarize(list(values))
@@ -354,20 +291,6 @@ def cell_text(values: Sequence[float], spec: str = ".1f") -> str:
     if s.n < 2:
         return f"{s.mean:{spec}} (n 1)"
     return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
-
-
-def select(rows: Sequence[Mapping[str, Any]], **where: Any) -> list[Mapping[str, Any]]:
-    """The rows whose columns equal every ``where`` value."""
-    return [r for r in rows if all(r.get(k) == v for k, v in where.items())]
-
-
-def column(rows: Sequence[Mapping[str, Any]], key: str) -> list[float]:
-    """``key`` of every row as floats (``None`` -> nan)."""
-    out = []
-    for r in rows:
-        v = r.get(key)
-        out.append(math.nan if v is None else float(v))
-    return out
 
 
 def capped(values: Iterable[float], cap: float) -> list[float]:
@@ -384,15 +307,6 @@ def sizes_up_to(sizes: Sequence[int], robots: int) -> list[int]:
 
 
 # ------------------------------------------------------------------------------------------------ figures
-
-
-def plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as pyplot
-
-    return pyplot
 
 
 def lines_figure(path: Any, xs: Sequence[float], series: Mapping[str, Sequence[Sequence[float]]], xlabel: str,

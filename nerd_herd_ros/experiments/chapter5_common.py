@@ -25,6 +25,9 @@ from typing import Any
 import numpy as np
 
 from . import stats
+from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
+from .stats import finite, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
+from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
 # ------------------------------------------------------------------------------------------------ worlds
 
@@ -80,18 +83,6 @@ def start(task: str, cfg: Any, seed: int, params: Mapping[str, Any] | None = Non
     return sim, ctl, obs
 
 
-def place(sim: Any, poses: np.ndarray) -> Any:
-    """Put every robot at ``poses`` ``(n, 3)`` (before the first step); the new observation."""
-    for i, (x, y, th) in enumerate(np.asarray(poses, dtype=float)):
-        sim.place_robot(i, float(x), float(y), float(th))
-    return sim.observe()
-
-
-def own_rng(seed: int, key: int) -> np.random.Generator:
-    """A generator for an experiment's own draws, independent of the simulator's streams."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(key),)))
-
-
 # ------------------------------------------------------------------------------------------------ measures
 
 
@@ -136,23 +127,6 @@ def streaks(flags: Sequence[bool], dt: float) -> list[float]:
 # ------------------------------------------------------------------------------------------------ statistics
 
 
-def finite(values: Iterable[Any]) -> list[float]:
-    out = []
-    for v in values:
-        if v is None:
-            continue
-        f = float(v)
-        if math.isfinite(f):
-            out.append(f)
-    return out
-
-
-def summary(values: Iterable[Any]) -> dict[str, Any]:
-    """n, mean, std, 95 % CI, min and max of the finite values (plain dict for summary.json)."""
-    s = stats.summarize(finite(values))
-    return {"n": s.n, "mean": s.mean, "std": s.std, "ci95": [s.ci_low, s.ci_high], "min": s.min, "max": s.max}
-
-
 def cell(values: Iterable[Any], spec: str = ".1f") -> str:
     """``mean ± sd (lo–hi)`` for a markdown table cell (95 % CI of the mean)."""
     s = stats.summarize(finite(values))
@@ -163,54 +137,9 @@ def cell(values: Iterable[Any], spec: str = ".1f") -> str:
     return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
 
 
-def fmt(x: Any, spec: str = ".1f") -> str:
-    if x is None:
-        return "–"
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    return format(f, spec) if math.isfinite(f) else "–"
-
-
-def fmt_p(p: Any) -> str:
-    if p is None or not math.isfinite(float(p)):
-        return "n/a"
-    return "< 1e-4" if p < 1e-4 else f"{p:.2g}"
-
-
-def trend(x: Sequence[float], y: Sequence[float], alpha: float = stats.ALPHA) -> dict[str, Any]:
-    """Spearman's rank correlation of ``y`` with ``x``, two-sided (does ``y`` change with ``x``?)."""
-    from scipy import stats as st
-
-    xa = np.asarray(x, dtype=float)
-    ya = np.asarray(y, dtype=float)
-    ok = np.isfinite(xa) & np.isfinite(ya)
-    if ok.sum() < 3 or np.ptp(xa[ok]) == 0 or np.ptp(ya[ok]) == 0:
-        return {"test": "spearman", "rho": math.nan, "p_value": math.nan, "significant": False, "n": int(ok.sum())}
-    r = st.spearmanr(xa[ok], ya[ok])
-    p = float(r.pvalue)
-    return {"test": "spearman", "rho": float(r.statistic), "p_value": p, "significant": bool(p < alpha),
-            "n": int(ok.sum())}
-
-
 def trend_text(t: Mapping[str, Any]) -> str:
     sig = "significant" if t["significant"] else "not significant"
     return f"Spearman ρ = {fmt(t['rho'], '+.2f')}, p = {fmt_p(t['p_value'])} (n {t['n']}), {sig} at α = 0.05"
-
-
-def holm(pvalues: Sequence[float]) -> list[float]:
-    """Holm's step-down adjusted p-values (family-wise error rate); ``nan`` stays ``nan``."""
-    p = np.asarray(pvalues, dtype=float)
-    out = np.full(p.shape, np.nan)
-    ok = np.flatnonzero(np.isfinite(p))
-    order = ok[np.argsort(p[ok])]
-    m = ok.size
-    running = 0.0
-    for rank, idx in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p[idx]))
-        out[idx] = running
-    return out.tolist()
 
 
 def proportion_ci(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -234,30 +163,7 @@ def fisher(k1: int, n1: int, k2: int, n2: int, alpha: float = stats.ALPHA) -> di
     return {"test": "fisher", "p_value": p, "significant": bool(p < alpha)}
 
 
-def select(rows: Sequence[Mapping[str, Any]], **where: Any) -> list[Mapping[str, Any]]:
-    """The rows whose columns equal every ``where`` value."""
-    return [r for r in rows if all(r.get(k) == v for k, v in where.items())]
-
-
-def column(rows: Sequence[Mapping[str, Any]], key: str) -> list[float]:
-    """``key`` of every row as floats (missing / ``None`` -> nan)."""
-    out = []
-    for r in rows:
-        v = r.get(key)
-        out.append(math.nan if v is None else float(v))
-    return out
-
-
 # ------------------------------------------------------------------------------------------------ figures
-
-
-def plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as pyplot
-
-    return pyplot
 
 
 def errorbars(ax: Any, xs: Sequence[float], samples: Sequence[Sequence[float]], label: str, **style: Any) -> None:

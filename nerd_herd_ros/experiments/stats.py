@@ -16,8 +16,9 @@ and the remaining count is reported.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats as _st
@@ -153,3 +154,68 @@ def compare(a: Iterable[float], b: Iterable[float], test: str = "welch", alpha: 
         raise ValueError(f"unknown test {test!r} (known: welch, mannwhitney)")
     significant = bool(math.isfinite(p) and p < alpha)
     return Comparison(test, int(x.size), int(y.size), ma, mb, mb - ma, stat, p, alpha, significant)
+
+
+def finite(values: Iterable[Any]) -> list[float]:
+    """The finite values as floats (``None``, ``nan`` and infinities dropped)."""
+    out = []
+    for v in values:
+        if v is None:
+            continue
+        f = float(v)
+        if math.isfinite(f):
+            out.append(f)
+    return out
+
+
+def summary_dict(values: Iterable[Any]) -> dict[str, Any]:
+    """n, mean, std, 95 % CI, min and max of the finite values (plain dict for summary.json)."""
+    s = summarize(finite(values))
+    return {"n": s.n, "mean": s.mean, "std": s.std, "ci95": [s.ci_low, s.ci_high], "min": s.min, "max": s.max}
+
+
+def holm(pvalues: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error rate); ``nan`` stays ``nan``."""
+    p = np.asarray(pvalues, dtype=float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    if ok.size == 0:
+        return out.tolist()
+    order = ok[np.argsort(p[ok])]
+    m = ok.size
+    running = 0.0
+    for rank, idx in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[idx]))
+        out[idx] = running
+    return out.tolist()
+
+
+def trend(x: Sequence[float], y: Sequence[float], alpha: float = ALPHA) -> dict[str, Any]:
+    """Spearman's rank correlation of ``y`` with ``x``, two-sided (does ``y`` change with ``x``?)."""
+    xa = np.asarray(x, dtype=float)
+    ya = np.asarray(y, dtype=float)
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    if ok.sum() < 3 or np.ptp(xa[ok]) == 0 or np.ptp(ya[ok]) == 0:
+        return {"test": "spearman", "rho": math.nan, "p_value": math.nan, "significant": False, "n": int(ok.sum())}
+    r = _st.spearmanr(xa[ok], ya[ok])
+    p = float(r.pvalue)
+    return {"test": "spearman", "rho": float(r.statistic), "p_value": p, "significant": bool(p < alpha),
+            "n": int(ok.sum())}
+
+
+def fmt(x: Any, spec: str = ".1f") -> str:
+    """A number, or an en dash for missing / non-finite."""
+    if x is None:
+        return "–"
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    return format(f, spec) if math.isfinite(f) else "–"
+
+
+def fmt_p(p: Any) -> str:
+    """A p-value for a table: two significant digits, ``< 1e-4``, or ``n/a``."""
+    if p is None or not math.isfinite(float(p)):
+        return "n/a"
+    return "< 1e-4" if p < 1e-4 else f"{p:.2g}"

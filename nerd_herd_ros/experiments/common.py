@@ -1,0 +1,45 @@
+"""Small helpers every experiment module shares: row selection, placement, its own generator, matplotlib."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+
+def select(rows: Sequence[Mapping[str, Any]], **where: Any) -> list[Mapping[str, Any]]:
+    """The rows whose columns equal every ``where`` value."""
+    return [r for r in rows if all(r.get(k) == v for k, v in where.items())]
+
+
+def column(rows: Sequence[Mapping[str, Any]], key: str) -> list[float]:
+    """``key`` of every row as floats (missing / ``None`` -> nan)."""
+    out = []
+    for r in rows:
+        v = r.get(key)
+        out.append(math.nan if v is None else float(v))
+    return out
+
+
+def own_rng(seed: int, key: int) -> np.random.Generator:
+    """A generator for an experiment's own draws (placement, headings), independent of the simulator's streams."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(key),)))
+
+
+def place(sim: Any, poses: np.ndarray) -> Any:
+    """Put every robot at ``poses`` ``(n, 3)`` (before the first step) and return the new observation."""
+    for i, (x, y, th) in enumerate(np.asarray(poses, dtype=float)):
+        sim.place_robot(i, float(x), float(y), float(th))
+    return sim.observe()
+
+
+def plt() -> Any:
+    """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as pyplot
+
+    return pyplot
