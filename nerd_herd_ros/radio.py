@@ -162,6 +162,10 @@ class NeighborTable:
 
     Rejected packets (bad magic, CRC, unknown sender id, a sender claiming a
     receiver's own id) are counted in :attr:`rejected` and never stored.
+
+    Besides the dense arrays the table keeps a sorted index of the entries
+    that may still be fresh, so that :meth:`fresh_entries` costs in proportion
+    to what the robots hear rather than to ``n * (max_id + 1)`` (large fleets).
     """
 
     def __init__(self, own_ids: np.ndarray, max_id: int, stale_after: float) -> None:
@@ -175,6 +179,9 @@ class NeighborTable:
         self.t_rx = np.full((n, k), -np.inf)
         self.rejected = 0
         self.accepted = 0
+        self._live = np.zeros(0, dtype=np.int64)  # sorted flat keys row * k + col, a superset of the fresh ones
+        self._is_live = np.zeros(n * k, dtype=bool)
+        self._live_t = -np.inf  # the latest t the index was pruned at
 
     def update(self, t: float, rx_robot: np.ndarray, rx_packets: np.ndarray) -> None:
         """Store the packets delivered at time ``t`` to receiver rows ``rx_robot``."""
@@ -192,7 +199,43 @@ class NeighborTable:
         self.xy[r, s] = dec.xy[ok]
         self.state[r, s] = dec.state[ok]
         self.t_rx[r, s] = t
+        if r.shape[0]:
+            keys = r * (self.max_id + 1) + s
+            new = keys[~self._is_live[keys]]
+            if new.shape[0]:
+                new = np.unique(new)
+                self._is_live[new] = True
+                self._live = np.insert(self._live, np.searchsorted(self._live, new), new)
 
     def fresh(self, t: float) -> np.ndarray:
         """``(n, max_id+1)`` bool: entries heard within ``stale_after`` of ``t``."""
         return (t - self.t_rx) <= self.stale_after
+
+    def fresh_entries(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and sender ids of the fresh entries at ``t``, sorted by row then id (``np.nonzero(fresh(t))``)."""
+        keys = self.fresh_keys(t)
+        rows = keys // (self.max_id + 1)
+        return rows, keys - rows * (self.max_id + 1)
+
+    def fresh_keys(self, t: float) -> np.ndarray:
+        """Flat indices ``row * (max_id + 1) + sender`` of the fresh entries at ``t``, ascending
+        (``np.flatnonzero(fresh(t))``).
+
+        An entry that is stale at ``t`` stays stale at any later time until it is
+        heard again, so the index drops it; a call with an earlier ``t`` than
+        before rebuilds the index from the dense table.
+        """
+        if not np.isfinite(t):
+            return np.flatnonzero(self.fresh(t))
+        if t < self._live_t:
+            self._live = np.flatnonzero(np.isfinite(self.t_rx.ravel()))
+            self._is_live[:] = False
+            self._is_live[self._live] = True
+        live = self._live
+        fresh = (t - self.t_rx.ravel()[live]) <= self.stale_after
+        if not fresh.all():
+            self._is_live[live[~fresh]] = False
+            live = live[fresh]
+            self._live = live
+        self._live_t = t
+        return live

@@ -19,7 +19,7 @@ from nerd_herd_ros.behaviors.base import Context
 def must_wait(ctx: Context, radius: float) -> np.ndarray:
     """``(n,)``: a known higher-id robot within ``radius`` is moving, so this robot waits."""
     nb = ctx.nb
-    if nb.ids.shape[0] == 0:
+    if nb.known.shape[1] == 0:
         return np.zeros(ctx.n, dtype=bool)
-    higher = nb.ids[None, :] > ctx.state.ids[:, None]
+    higher = nb.col_ids > ctx.state.ids[:, None]
     return (nb.known & higher & nb.moving & (nb.dist <= radius)).any(axis=1)
