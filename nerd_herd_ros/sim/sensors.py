@@ -32,6 +32,9 @@ from nerd_herd_ros.sim.body import BodyGeometry, Hardware
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.geometry import points_in_boxes, ray_boxes, rotate, to_body_frame
 
+#: Margin of the IR pair candidates (Verlet list) beyond the pair reach, metres.
+_PAIR_SKIN = 0.2
+
 
 class SensorModel:
     def __init__(self, cfg: SimConfig, geom: BodyGeometry, hw: Hardware, obstacles: np.ndarray, edges: np.ndarray):
@@ -46,6 +49,9 @@ class SensorModel:
         self._ir_origins = geom.ir_origins
         max_ir = float(hw.ir_range.max()) if hw.ir_range.size else cfg.sensors.ir_range
         self.pair_reach = geom.tip + max_ir + self.footprint_dx + self.footprint_r + 0.05
+        self._pair_reach2 = self.pair_reach**2
+        self._half_skin2 = (_PAIR_SKIN / 2.0) ** 2
+        self._pair_candidates: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         # Per-run constants of the hot paths.
         self._ob0, self._ob1 = self._ir_origins[:, 0].copy(), self._ir_origins[:, 1].copy()
         self._ray_c, self._ray_s = np.cos(self.ray_angles), np.sin(self.ray_angles)
@@ -62,6 +68,7 @@ class SensorModel:
         self._ch_b1 = np.repeat(self._ob1, k)[:, None]
         self._ch_ca = np.tile(self._ray_c, 2)[:, None]
         self._ch_sa = np.tile(self._ray_s, 2)[:, None]
+        self._ch_rows = np.arange(self._n_ch)[:, None]
         self._footprint_r2 = self.footprint_r ** 2
         self._tip_x = g.front + 0.6 * g.fork_length
         self._rear_x = -g.chassis_length / 4.0
@@ -103,13 +110,8 @@ class SensorModel:
                 r2 = self._footprint_r2
                 half = np.sqrt(np.maximum(r2 - d2, 0.0))
                 hit = np.where((d2 <= r2) & (t_ca + half >= 0.0), np.maximum(t_ca - half, 0.0), np.inf)
-                # src is sorted: reduce each robot's run of pairs to its nearest hit per ray.
-                first = np.empty(src.shape[0], dtype=bool)
-                first[0] = True
-                np.not_equal(src[1:], src[:-1], out=first[1:])
-                starts = np.flatnonzero(first)
-                rows = src[starts]
-                dist[:, rows] = np.minimum(dist[:, rows], np.minimum.reduceat(hit, starts, axis=1))
+                # Each robot's nearest hit per ray (dist is (h, n) C-ordered: flat index h * n + robot).
+                np.minimum.at(dist.ravel(), (self._ch_rows * n + src).ravel(), hit.ravel())
         # The nearest of each sensor's rays, as (n, 2) (written through the transpose).
         per_ray = dist.reshape(2, -1, n)
         ranges = np.empty((n, 2))
@@ -127,18 +129,39 @@ class SensorModel:
         return np.where(ranges <= self.hw.ir_range, ranges, np.inf)
 
     def _robot_pairs(self, poses: np.ndarray, tree: cKDTree | None) -> tuple[np.ndarray, np.ndarray]:
-        """Ordered pairs (src, dst) of distinct robots closer than the IR reach, sorted by src."""
-        if tree is None:
-            x, y = poses[:, 0], poses[:, 1]
-            d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
-            close = d2 <= self.pair_reach**2
-            close.ravel()[:: x.shape[0] + 1] = False  # no robot pairs with itself
-            return np.nonzero(close)
-        pairs = tree.query_pairs(self.pair_reach, output_type="ndarray")
-        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        order = np.argsort(src, kind="stable")
-        return src[order], dst[order]
+        """Ordered pairs (src, dst) of distinct robots closer than the IR reach, sorted by src.
+
+        A Verlet list: the candidate pairs within the reach plus a skin are found
+        again only once some robot has moved more than half the skin since they
+        were; every tick the candidates are filtered by their exact distance.
+        """
+        x, y = poses[:, 0], poses[:, 1]
+        cand = self._pair_candidates
+        if cand is not None:
+            mx = x - cand[0]
+            my = y - cand[1]
+            if not np.maximum.reduce(mx * mx + my * my, initial=0.0) <= self._half_skin2:  # also catches nan
+                cand = None
+        if cand is None:
+            wide = self.pair_reach + _PAIR_SKIN
+            if tree is None:
+                dx = x[:, None] - x
+                dy = y[:, None] - y
+                close = dx * dx + dy * dy <= wide * wide
+                close.ravel()[:: x.shape[0] + 1] = False  # no robot pairs with itself
+                ci, cj = close.nonzero()
+            else:
+                pairs = tree.query_pairs(wide, output_type="ndarray")
+                ci = np.concatenate([pairs[:, 0], pairs[:, 1]])
+                cj = np.concatenate([pairs[:, 1], pairs[:, 0]])
+                order = np.lexsort((cj, ci))
+                ci, cj = ci[order], cj[order]
+            cand = self._pair_candidates = (x.copy(), y.copy(), ci, cj)
+        ci, cj = cand[2], cand[3]
+        dx = x[ci] - x[cj]
+        dy = y[ci] - y[cj]
+        keep = dx * dx + dy * dy <= self._pair_reach2
+        return ci[keep], cj[keep]
 
     # -- break-beams ----------------------------------------------------------------------------------
     def beams(self, poses: np.ndarray, puck_xy: np.ndarray, loose: np.ndarray, carried_by: np.ndarray,
@@ -238,5 +261,8 @@ class SensorModel:
         pressed = np.zeros((bump.shape[0], 6), dtype=bool)
         pressed[robot_idx, col] = True
         bump |= pressed[:, :4]
-        tips[:, TIP_LEFT] |= pressed[:, 4]
-        tips[:, TIP_RIGHT] |= pressed[:, 5]
+        if (TIP_LEFT, TIP_RIGHT) == (0, 1):
+            tips |= pressed[:, 4:6]
+        else:
+            tips[:, TIP_LEFT] |= pressed[:, 4]
+            tips[:, TIP_RIGHT] |= pressed[:, 5]

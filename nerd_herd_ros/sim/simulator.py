@@ -199,9 +199,9 @@ class Simulator:
 
     def _radio_out(self, cmd: Command, poses: np.ndarray) -> None:
         tx = np.asarray(cmd.tx, dtype=bool)
-        if not tx.any():
+        if not np.count_nonzero(tx):
             return
-        senders = np.flatnonzero(tx & ~self.fallen)
+        senders = (tx & ~self.fallen).nonzero()[0]
         packets = np.asarray(cmd.tx_packets, dtype=np.uint8)[senders]
         self.medium.transmit(self.tick, senders, packets, poses[:, :2], self._tree, self.rngs["radio"])
 
@@ -310,12 +310,12 @@ class Simulator:
         self.wall_contacts += len(walls - self._touching_walls)
         self._touching_pairs, self._touching_walls = pairs, walls
         # Contacts of a robot with anything but a puck press its switches (robot-robot pairs: both sides).
-        touch = lo >= -1
-        a_side = touch & (ka >= 0)
-        b_side = touch & (kb >= 0)
-        idx = np.concatenate([ka[a_side], kb[b_side]])
-        pts = np.concatenate([contacts[a_side, 2:4], contacts[b_side, 4:6]])
-        self.sensors.switches_from_contacts(poses, idx, pts, bump, tips, cs)
+        # Sides interleaved: body a of contact 0, body b of contact 0, ... with their points (the order of
+        # the presses does not matter, they are OR-ed).
+        body = kab.ravel()
+        other = kab[:, ::-1].ravel()
+        side = (body >= 0) & (other >= -1)
+        self.sensors.switches_from_contacts(poses, body[side], contacts[:, 2:6].reshape(-1, 2)[side], bump, tips, cs)
 
     def ground_truth(self) -> GroundTruth:
         ph = self.physics
