@@ -4,12 +4,16 @@ For each robot count and each process layout, runs a lockstep fleet (sim_node
 plus a behavior_node and a learner_node per robot, task ``learned``) with the
 recorder on, for --duration simulated seconds, and prints one row:
 
-    robots  nodes  layout  sim_s  wall_s  real-time  cpu%  ticks  ir_lost  recorded
+    robots  nodes  layout  sim_s  wall_s  real-time  cpu%  ticks  msg/rt  ir_lost  recorded
 
-``real-time`` is simulated seconds per wall second (start-up excluded),
-``cpu%`` the CPU time of this process and its children over the wall time
-(200 % = both cores busy), ``ir_lost`` the number of (robot, tick) IR messages
-missing from the bag, ``recorded`` the messages in the bag.
+``real-time`` is simulated seconds per wall second from the first to the last
+simulated tick (start-up and the grace period after the run excluded; ``wall_s``
+is that interval), ``cpu%`` the CPU time over the wall time (200 % = both cores
+busy): for ``one`` of this process over the timed interval, for ``multi`` of
+this process and its children over the whole run including start-up.
+``msg/rt`` is recorded messages per robot-tick, ``ir_lost`` the number of
+(robot, tick) IR messages missing from the bag, ``recorded`` the messages in
+the bag.
 
     python benchmarks/fleet_dds.py [--counts 5 10 20 50] [--layouts one multi] [--duration 30]
 """
@@ -65,9 +69,13 @@ def run(n: int, layout: str, duration: float, task: str) -> dict[str, float]:
     lost = sum(max(0, ticks - len({s for s in stamps.get(i, set()) if s > 0})) for i in range(n))
     shutil.rmtree(out, ignore_errors=True)
     nodes = 1 + n * (2 if ff.with_learners else 1)
-    return {"robots": n, "nodes": nodes, "sim": result.sim_time, "wall": result.wall_time,
-            "rtf": result.real_time_factor, "cpu": 100.0 * cpu / wall_total, "ticks": ticks, "lost": lost,
-            "recorded": recorded, "failures": len(result.failures)}
+    if layout == "one" and result.timed_wall > 0:
+        cpu_pct = 100.0 * result.timed_cpu / result.timed_wall
+    else:
+        cpu_pct = 100.0 * cpu / wall_total
+    return {"robots": n, "nodes": nodes, "sim": result.sim_time, "wall": result.timed_wall or result.wall_time,
+            "rtf": result.real_time_factor, "cpu": cpu_pct, "ticks": ticks, "lost": lost,
+            "per_rt": recorded / max(1, n * ticks), "recorded": recorded, "failures": len(result.failures)}
 
 
 def main() -> None:
@@ -78,12 +86,13 @@ def main() -> None:
     ap.add_argument("--task", default="learned")
     args = ap.parse_args()
     print(f"{'robots':>6} {'nodes':>5} {'layout':>6} {'sim_s':>6} {'wall_s':>7} {'real-time':>9} {'cpu%':>5} "
-          f"{'ticks':>6} {'ir_lost':>7} {'recorded':>8}", flush=True)
+          f"{'ticks':>6} {'msg/rt':>6} {'ir_lost':>7} {'recorded':>8}", flush=True)
     for layout in args.layouts:
         for n in args.counts:
             r = run(n, layout, args.duration, args.task)
             print(f"{r['robots']:>6} {r['nodes']:>5} {layout:>6} {r['sim']:>6.1f} {r['wall']:>7.1f} "
-                  f"{r['rtf']:>8.2f}x {r['cpu']:>5.0f} {r['ticks']:>6} {r['lost']:>7} {r['recorded']:>8}"
+                  f"{r['rtf']:>8.2f}x {r['cpu']:>5.0f} {r['ticks']:>6} {r['per_rt']:>6.2f} {r['lost']:>7} "
+                  f"{r['recorded']:>8}"
                   + ("  (node failures!)" if r["failures"] else ""), flush=True)
 
 

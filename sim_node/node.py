@@ -27,6 +27,7 @@ from geometry_msgs.msg import Pose, PoseArray, TwistStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.task import Future
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
@@ -83,11 +84,15 @@ class SimNode(Node):
         self.watchdog_stops = np.zeros(self.n, dtype=np.int64)
         self.cmd = Command.zeros(self.n, PACKET_LEN)
         self.answered = np.zeros(self.n, dtype=bool)
+        self._n_answered = 0  # robots answered this tick (count of self.answered)
+        self._n_live_at_tick = 0  # robots live (see _live) when the current tick's sensor data went out
         self.ever_heard = np.zeros(self.n, dtype=bool)
         self.rejected_packets = 0
         self.rejected_commands = 0
         self.lockstep_timeouts = 0
         self.done = False
+        #: Completed (with the simulated time) when ``duration`` is reached, for spin_until_future_complete.
+        self.finished: Future = Future()
         self._gt_every = max(1, int(round(1.0 / (self.gt_rate * self.dt))))
         self._status_every = max(1, int(round(1.0 / self.dt)))
         self._last_stats = (0, 0)
@@ -131,9 +136,12 @@ class SimNode(Node):
         self.cmd.w[i] = w
         self.watchdog.feed(i, self.sim.t)
         self.ever_heard[i] = True
-        if to_seconds(msg.header.stamp) >= self.sim.t - 1e-6:
+        if to_seconds(msg.header.stamp) >= self.sim.t - 1e-6 and not self.answered[i]:
             self.answered[i] = True
-        if self.mode == "lockstep" and self._all_answered():
+            self._n_answered += 1
+        # Answered robots are live, and the live set only grows within a tick: while fewer robots answered than
+        # were live when the tick began, not every live robot has, and the full check can wait.
+        if self.mode == "lockstep" and self._n_answered >= self._n_live_at_tick and self._all_answered():
             self._advance()
 
     def _on_grip(self, i: int, msg: Bool) -> None:
@@ -197,9 +205,12 @@ class SimNode(Node):
         obs = self.sim.step(cmd)
         self._report_rejections()
         self.answered[:] = False
+        self._n_answered = 0
+        self._n_live_at_tick = int(np.count_nonzero(self._live()))
         self._publish(obs)
         if self.duration > 0 and self.sim.t >= self.duration - 1e-9:
             self.done = True
+            self.finished.set_result(self.sim.t)
 
     def _report_rejections(self) -> None:
         st = self.sim.command_stats

@@ -2,9 +2,9 @@
 
 Two ways, as :class:`~nerd_herd_ros.fleet.FleetConfig.processes` says:
 
-* ``one``: every node in this process on one ``SingleThreadedExecutor``
-  (cheapest on CPU: no serialisation between processes is saved, but there is
-  one interpreter and one DDS participant per node only);
+* ``one``: every node in this process on one executor (``FleetConfig.executor``:
+  the EventsExecutor by default, or the ``SingleThreadedExecutor``), cheapest
+  on CPU: one interpreter, one DDS participant, deliveries within the process;
 * ``multi``: one OS process per node, started exactly as ``ros2 run
   nerd_herd_ros <node> --ros-args ...`` would start them (``python -m <pkg>.node``),
   with the same parameters.
@@ -48,6 +48,12 @@ LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durabil
 class FleetResult:
     sim_time: float = 0.0
     wall_time: float = 0.0
+    #: Simulated and wall seconds between the first and the last simulated tick the monitor saw (start-up and
+    #: the grace period after the run excluded): what :attr:`real_time_factor` is computed from.
+    timed_sim: float = 0.0
+    timed_wall: float = 0.0
+    #: CPU seconds of this process (all its threads, not child processes) over that interval.
+    timed_cpu: float = 0.0
     delivered: int = 0
     in_home: int = 0
     collisions: int = 0
@@ -60,10 +66,13 @@ class FleetResult:
 
     @property
     def real_time_factor(self) -> float:
+        if self.timed_wall > 0:
+            return self.timed_sim / self.timed_wall
         return self.sim_time / self.wall_time if self.wall_time > 0 else 0.0
 
     def text(self) -> str:
-        lines = [f"simulated {self.sim_time:.1f} s in {self.wall_time:.1f} s wall ({self.real_time_factor:.2f}x)",
+        lines = [f"simulated {self.sim_time:.1f} s in {self.wall_time:.1f} s wall ({self.real_time_factor:.2f}x "
+                 f"real time from the first to the last tick)",
                  f"pucks delivered: {self.delivered} (in the home region now: {self.in_home})",
                  f"robot-robot collisions: {self.collisions}"]
         total = sum(self.behavior_time.values())
@@ -86,6 +95,9 @@ class FleetMonitor(Node):
     def __init__(self, n: int) -> None:
         super().__init__("fleet_monitor")
         self.t = 0.0
+        #: (wall, sim, process CPU) time of the first and of the latest /clock message after time zero.
+        self.first: tuple[float, float, float] | None = None
+        self.last: tuple[float, float, float] | None = None
         self.status: dict[str, str] = {}
         self.current = [""] * n
         self.time_in: dict[str, float] = defaultdict(float)
@@ -103,6 +115,10 @@ class FleetMonitor(Node):
             for name in self.current:
                 self.time_in[name] += dt
         self._last_t = self.t = t
+        if t > 0:
+            self.last = (time.monotonic(), t, time.process_time())
+            if self.first is None:
+                self.first = self.last
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -199,6 +215,10 @@ class Fleet:
         r = self.result
         r.sim_time = monitor.t
         r.wall_time = wall
+        if monitor.first is not None and monitor.last is not None and monitor.last[0] > monitor.first[0]:
+            r.timed_wall = monitor.last[0] - monitor.first[0]
+            r.timed_sim = monitor.last[1] - monitor.first[1]
+            r.timed_cpu = monitor.last[2] - monitor.first[2]
         r.status = dict(monitor.status)
         r.delivered = int(monitor.status.get("pucks_delivered", 0))
         r.in_home = int(monitor.status.get("pucks_in_home", 0))
@@ -234,14 +254,13 @@ class Fleet:
                 # Subscribe to the nodes' topics now, before the first tick is published.
                 self.recorder.discover()
             start = time.monotonic()
-            last_bar = 0.0
             try:
+                # Spin inside the executor until the simulator's last tick (no return to this loop per
+                # message); wake every half second only for the progress bar.
                 while not sim.done:
-                    executor.spin_once(timeout_sec=0.05)
-                    now = time.monotonic()
-                    if self.progress and now - last_bar > 0.5:
-                        _progress(sim.sim.t, ff.fleet.duration, now - start)
-                        last_bar = now
+                    executor.spin_until_future_complete(sim.finished, timeout_sec=0.5)
+                    if self.progress:
+                        _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
                 # Let the last status and behavior messages arrive.
                 sim.publish_status_now()
                 end = time.monotonic() + 0.3
