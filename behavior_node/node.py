@@ -45,7 +45,7 @@ from nerd_herd_ros.radio import PACKET_LEN, split_payload
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
-from nerd_herd_ros.ros.stamps import to_seconds, to_time
+from nerd_herd_ros.ros.stamps import seconds_reader, to_seconds, to_time
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
@@ -123,6 +123,7 @@ class BehaviorNode(Node):
         self._conditions: int | None = None
         self._grip_sent: bool | None = None
         self._last_progress = -math.inf
+        self._now = seconds_reader(self.get_clock())
         self.watch = self.create_timer(0.1, self._check_stale)
         self.get_logger().info(f"robot {rid}: task {self.task}")
 
@@ -183,7 +184,7 @@ class BehaviorNode(Node):
         if stamp <= self.last_tick:
             return  # the simulator re-sent a tick we answered already
         self.last_tick = stamp
-        self.last_sensor_time = self.get_clock().now().nanoseconds * 1e-9
+        self.last_sensor_time = self._now()
         if self.stopped_stale:
             self.get_logger().info("sensor data is back: resuming")
             self.stopped_stale = False
@@ -229,7 +230,7 @@ class BehaviorNode(Node):
             self._last_progress = t
 
     def _check_stale(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = self._now()
         if self.last_tick == -math.inf or self.stopped_stale:
             return
         if now - self.last_sensor_time > self.sensor_timeout:

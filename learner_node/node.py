@@ -73,6 +73,7 @@ from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.rng import robot_stream
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.stamps import seconds_reader
 
 NODE_NAME = "learner_node"
 EXIT_CONFIG = 2
@@ -195,6 +196,7 @@ class LearnerNode(Node):
         return _check_value(name, value, default, low, high)
 
     def _setup(self) -> None:
+        self._read_clock = seconds_reader(self.get_clock())
         ns = self.get_namespace()
         from_ns = namespace_robot_id(ns)
         self.robot_id: int = self._param("robot_id", 0 if from_ns is None else from_ns)
@@ -338,7 +340,7 @@ class LearnerNode(Node):
 
     # -- input --------------------------------------------------------------------------------------
     def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._read_clock()
 
     def _drop(self, kind: str, problem: object) -> None:
         self.dropped[kind] += 1

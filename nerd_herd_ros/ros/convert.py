@@ -37,24 +37,27 @@ def ir_scan(stamp: Time, frame: str, ranges: np.ndarray, half_angle: float, rang
 
 def ir_from_scan(msg: LaserScan) -> np.ndarray:
     """``[left, right]`` ranges from a 2-beam IR scan; values beyond range_max or NaN read as nothing (inf)."""
-    if len(msg.ranges) != 2:
-        raise ValueError(f"IR scan must have 2 beams, got {len(msg.ranges)}")
-    r = np.array([msg.ranges[1], msg.ranges[0]], dtype=float)
-    bad = ~np.isfinite(r) | (r > msg.range_max) | (r < msg.range_min)
-    return np.where(bad, np.inf, r)
+    ranges = msg.ranges
+    if len(ranges) != 2:
+        raise ValueError(f"IR scan must have 2 beams, got {len(ranges)}")
+    lo, hi = msg.range_min, msg.range_max
+    right, left = float(ranges[0]), float(ranges[1])
+    # Plain floats, not numpy: two values per message, once per control tick and robot.
+    return np.array([left if math.isfinite(left) and lo <= left <= hi else math.inf,
+                     right if math.isfinite(right) and lo <= right <= hi else math.inf])
 
 
 def switches_msg(row: np.ndarray) -> UInt8MultiArray:
     msg = UInt8MultiArray()
     k = len(SWITCH_LABELS)
     msg.layout.dim = [MultiArrayDimension(label=SWITCH_LAYOUT_LABEL, size=k, stride=k)]
-    msg.data = bytes(np.asarray(row, dtype=np.uint8).tolist())
+    msg.data = np.asarray(row, dtype=np.uint8).tobytes()
     return msg
 
 
 def switches_from_msg(msg: UInt8MultiArray) -> np.ndarray:
     """The ``(11,)`` bool switch vector; raises ValueError on a wrong layout."""
-    data = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    data = np.frombuffer(msg.data, dtype=np.uint8)
     if data.shape[0] != len(SWITCH_LABELS):
         raise ValueError(f"switches message must have {len(SWITCH_LABELS)} elements, got {data.shape[0]}")
     if msg.layout.dim and msg.layout.dim[0].label != SWITCH_LAYOUT_LABEL:
