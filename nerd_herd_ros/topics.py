@@ -70,7 +70,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic(CMD_VEL, "geometry_msgs/msg/TwistStamped", "controller->robot", COMMAND_QOS, "sensors.rate (10 Hz)",
           "base_link", "linear.x m/s, angular.z rad/s; header.stamp = stamp of the sensor data it answers "
           "(lockstep uses it)."),
-    Topic(GRIPPER, "std_msgs/msg/Bool", "controller->robot", COMMAND_QOS, "on change and with cmd_vel", "-",
+    Topic(GRIPPER, "std_msgs/msg/Bool", "controller->robot", COMMAND_QOS,
+          "on change and every 10th control tick (1 Hz)", "-",
           "true = energise the fork magnet / close the gripper."),
     Topic(BEHAVIOR, "std_msgs/msg/String", "controller->tools", LATCHED_QOS, "on change", "-",
           "The active behavior of the robot's controller."),
@@ -85,7 +86,8 @@ TOPICS: tuple[Topic, ...] = (
           "fell_asleep. Publish an event with the conditions message of the predicate change it causes; the "
           "learner pairs the two if they arrive within its event_window (0.1 s) in either order, so the "
           "reinforcement goes to the condition-behavior pair that was running."),
-    Topic(PROGRESS, "std_msgs/msg/Float32MultiArray", "controller->learner", COMMAND_QOS, "sensors.rate", "-",
+    Topic(PROGRESS, "std_msgs/msg/Float32MultiArray", "controller->learner", COMMAND_QOS,
+          "behavior_node progress_period (0.5 s, 2 Hz)", "-",
           "What the progress estimators need: [home_distance, intruder_distance] (m; inf = none or unknown, NaN "
           "and negative values are dropped as malformed); layout.dim[0].label = 'home_distance,intruder_distance'. "
           "Values older than the learner's progress_timeout (2 s) count as unknown."),
