@@ -77,6 +77,8 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "intruder_radius": 0.9,  # near-intruder?: another robot within this, m (behavior default)
     "scaling": 3,  # robots in the scaling comparison (section 8.5.3); 0: none
     "sample": 1.0,  # seconds between table samples for the per-condition analysis
+    "learner": {},  # LearnerParams overrides, e.g. --set 'learner={credit: run}' (ablations)
+    "behavior": {},  # BehaviorParams overrides, e.g. --set 'behavior={conditions.intruder_hysteresis: 0.2}'
 }
 
 

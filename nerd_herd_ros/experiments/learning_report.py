@@ -684,7 +684,11 @@ def _departures(protocol: Protocol, qp: Any) -> list[str]:
         "and credits the pair the behavior was selected in; reinforcement that arrives later (a puck found after "
         "leaving home, waking up at home after homing there at night) therefore never reaches the pair that led to "
         "it. The thesis's Table 8.4 shows ordered values in every row, including rows this reading cannot "
-        "reinforce; the thesis does not say how.",
+        "reinforce; the thesis does not say how. Two alternatives are options for ablation, off by default and "
+        "not part of this run: `--set 'learner={credit: run}'` delivers an event's reinforcement to every "
+        "condition the running behavior has executed in during the last minute, and "
+        "`--set 'behavior={conditions.intruder_hysteresis: 0.2}'` keeps near-intruder? from toggling while "
+        "another robot hovers at the radius.",
         "- One clock drives night-time: the behavior layer's (set here to the learner's day and night lengths). The "
         "two layers' own defaults differ (behaviors 240 s / 60 s, learner 120 s / 30 s); the learner's clock "
         "parameters are not used when it runs behind the behavior layer.",
