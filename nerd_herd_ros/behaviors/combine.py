@@ -190,7 +190,7 @@ class Graph:
 
     def step(self, ctx: Context) -> Motion:
         n = ctx.n
-        masks = [np.zeros(n, dtype=bool) for _ in self.nodes]
+        masks = list(np.zeros((len(self.nodes), n), dtype=bool))  # one buffer, a contiguous row per node
         masks[self.root][:] = True
         used = [False] * len(self.nodes)
         for node in reversed(self.nodes):
@@ -200,7 +200,9 @@ class Graph:
         outputs: list[Motion | None] = [None] * len(self.nodes)
         for node in self.nodes:
             mask = masks[node.index]
-            outputs[node.index] = node.evaluate(ctx, mask, outputs) if used[node.index] else Motion.idle(n, node.index)
+            # An unused node's output is only read (a switch option no robot chose): a shared read-only idle.
+            outputs[node.index] = (node.evaluate(ctx, mask, outputs) if used[node.index]
+                                   else Motion.idle_shared(n, node.index))
         self.outputs = outputs
         out = outputs[self.root]
         assert out is not None

@@ -55,24 +55,42 @@ class Motion:
     def idle(cls, n: int, source: int = -1) -> Motion:
         """No opinion for any robot."""
         grip, src = _templates(n, source)
-        f = np.zeros(n, dtype=bool)
-        return cls(
-            vec=np.zeros((n, 2)),
-            active=f,
-            direct=np.zeros(n, dtype=bool),
-            v=np.zeros(n),
-            w=np.zeros(n),
-            grip=grip.copy(),
-            hold=np.zeros(n, dtype=bool),
-            source=src.copy(),
-        )
+        # Two allocations for the five scalar rows (each row its own contiguous view); no dataclass __init__ call.
+        f = np.zeros((3, n), dtype=bool)
+        vw = np.zeros((2, n))
+        m = object.__new__(cls)
+        m.__dict__.update(vec=np.zeros((n, 2)), active=f[0], direct=f[1], v=vw[0], w=vw[1], grip=grip.copy(),
+                          hold=f[2], source=src.copy())
+        return m
+
+    @classmethod
+    def idle_shared(cls, n: int, source: int = -1) -> Motion:
+        """A cached, read-only :meth:`idle` (for outputs that are only read, such as unused graph nodes).
+
+        Never modify it, not even by rebinding its attributes (:meth:`replace`, :meth:`set_direct`).
+        """
+        key = (n, source)
+        m = _IDLE.get(key)
+        if m is None:
+            m = cls.idle(n, source)
+            for a in (m.vec, m.active, m.direct, m.v, m.w, m.grip, m.hold, m.source):
+                a.flags.writeable = False
+            if len(_IDLE) > 4096:
+                _IDLE.clear()
+            _IDLE[key] = m
+        return m
 
     @classmethod
     def vector(cls, vec: np.ndarray, active: np.ndarray, source: int = -1) -> Motion:
         """A vector output, zero where not active."""
-        m = cls.idle(vec.shape[0], source)
-        m.active = np.array(active, dtype=bool)
-        m.vec = np.where(m.active[:, None] & np.isfinite(vec), vec, 0.0)
+        n = vec.shape[0]
+        act = np.array(active, dtype=bool)
+        grip, src = _templates(n, source)
+        f = np.zeros((2, n), dtype=bool)
+        vw = np.zeros((2, n))
+        m = object.__new__(cls)
+        m.__dict__.update(vec=np.where(act[:, None] & np.isfinite(vec), vec, 0.0), active=act, direct=f[0],
+                          v=vw[0], w=vw[1], grip=grip.copy(), hold=f[1], source=src.copy())
         return m
 
     @property
@@ -123,6 +141,7 @@ class Motion:
 
 
 _TEMPLATES: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+_IDLE: dict[tuple[int, int], Motion] = {}
 
 
 def _templates(n: int, source: int) -> tuple[np.ndarray, np.ndarray]:
