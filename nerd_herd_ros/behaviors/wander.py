@@ -200,7 +200,7 @@ class Wander(Behavior):
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         p = self.params.wander
         left = self.left - np.abs(ctx.v_last) * ctx.dt
-        target, turn_time = self.target.copy(), self.turn_time - ctx.dt
+        target, turn_time = self.target, self.turn_time - ctx.dt  # target is rebound below, never written
         start = left <= 0
         if start.any():
             u = ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n)
@@ -209,12 +209,15 @@ class Wander(Behavior):
             turn_time = np.where(start, np.abs(u) / rate + p.turn_timeout, turn_time)
             left = np.where(start, p.d_forward, left)
         turning = np.isfinite(target)
-        err = np.where(turning, wrap(target - ctx.heading), 0.0)
-        done = turning & ((np.abs(err) < p.turn_tolerance) | (turn_time <= 0))
-        target = np.where(done, np.nan, target)
-        err = np.where(done, 0.0, err)
+        if turning.any():
+            err = np.where(turning, wrap(target - ctx.heading), 0.0)
+            done = turning & ((np.abs(err) < p.turn_tolerance) | (turn_time <= 0))
+            target = np.where(done, np.nan, target)
+            err = np.where(done, 0.0, err)
+            self.target = self.commit(rows, target, self.target)
+        else:  # no turn under way: zero error, the target (all nan) unchanged
+            err = np.zeros(ctx.n)
         vec = heading_vector(ctx.heading, p.speed, err)
-        self.target = self.commit(rows, target, self.target)
         self.turn_time = self.commit(rows, turn_time, self.turn_time)
         self.left = self.commit(rows, left, self.left)
         return Motion.vector(vec, np.ones(ctx.n, dtype=bool), self.source)
