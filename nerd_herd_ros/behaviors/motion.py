@@ -161,6 +161,17 @@ def _templates(n: int, source: int) -> tuple[np.ndarray, np.ndarray]:
 
 def select(outputs: Sequence[Motion], choice: np.ndarray, n: int, source: int = -1) -> Motion:
     """Row ``i`` of ``outputs[choice[i]]`` (rows with ``choice < 0`` idle)."""
+    if n and outputs:
+        lo, hi = int(choice.min()), int(choice.max())
+        if 0 <= lo and hi < len(outputs):
+            # Every row takes some option: start from a copy of the lowest one instead of an idle output
+            # (the rows are disjoint, so the order of the replacements does not matter: the same values).
+            first = outputs[lo]
+            out = first.copy()
+            out.grip = out.grip.astype(np.int8, copy=False)
+            for k in range(lo + 1, hi + 1):
+                out.replace(choice == k, outputs[k])
+            return out
     out = Motion.idle(n, source)
     for k, m in enumerate(outputs):
         out.replace(choice == k, m)
