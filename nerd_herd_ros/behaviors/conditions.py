@@ -102,7 +102,7 @@ class Conditions(Mapping[str, np.ndarray]):
         c = self._params.conditions
         nb = self._nb
         if name == "crowded?":
-            return (nb.known & (nb.dist <= c.crowded_radius)).sum(axis=1) >= c.crowded_count
+            return np.add.reduce(nb.known & (nb.dist <= c.crowded_radius), axis=1) >= c.crowded_count
         if name == "behind-kin?":
             idx, _ = leader(nb, self._heading, self._holding, c.behind_kin_range, c.behind_kin_angle)
             return idx >= 0
@@ -114,7 +114,7 @@ class Conditions(Mapping[str, np.ndarray]):
                     near |= self._near_before & (d <= c.intruder_radius + c.intruder_hysteresis)
             return near
         if name == "alone?":
-            return ~nb.known.any(axis=1)
+            return ~np.logical_or.reduce(nb.known, axis=1)
         raise KeyError(name)
 
     def computed(self, name: str) -> np.ndarray | None:
@@ -155,7 +155,7 @@ def evaluate(state: RobotState, params: BehaviorParams, near_before: np.ndarray 
         "have-puck?": holding,
         "sense-puck?": beam[:, BEAM_JAW] | (beam[:, BEAM_THROAT] & ~holding),
         "night-time?": state.night.copy(),
-        "ground-lost?": ~sensors.ground.all(axis=1),
+        "ground-lost?": ~np.logical_and.reduce(sensors.ground, axis=1),
         "obstacle-near?": left | right,
         "position-known?": known.copy(),
     }

@@ -210,8 +210,8 @@ def local_centroid(nb: Neighbors, delta: float | np.ndarray,
 
 def centroid_of(nb: Neighbors, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Centroid ``(n, 2)`` of the neighbours selected by ``mask`` ``(n, k)`` and their count ``(n,)``."""
-    count = mask.sum(axis=1)
-    total = np.where(mask[:, :, None], nb.xy, 0.0).sum(axis=1)
+    count = np.add.reduce(mask, axis=1)  # = mask.sum(axis=1) without the method wrapper
+    total = np.add.reduce(np.where(mask[:, :, None], nb.xy, 0.0), axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         c = total / count[:, None]
     return np.where(count[:, None] > 0, c, np.nan), count

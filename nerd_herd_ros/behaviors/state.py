@@ -121,7 +121,7 @@ class RobotState:
         self.holding = self.sensors.holding
         self._receive(t, obs)
         self.clock.update(t)
-        self._known = np.isfinite(self.xy).all(axis=1) & (self.fix_age <= p.position.timeout)
+        self._known = np.logical_and.reduce(np.isfinite(self.xy), axis=1) & (self.fix_age <= p.position.timeout)
         self.neighbors = Neighbors.from_table(self.table, t, self.xy, self._known, self._candidates)
 
     def _receive(self, t: float, obs: Observation) -> None:
@@ -133,13 +133,13 @@ class RobotState:
             self.counters.malformed_rx += max(int(rx.shape[0]), 1)
             return
         ok = (rx >= 0) & (rx < self.n)
-        if not ok.all():
+        if np.count_nonzero(ok) != ok.shape[0]:
             self.counters.malformed_rx += int((~ok).sum())
             rx, packets = rx[ok], packets[ok]
         self.table.update(t, rx, packets)
         claimed = packets[:, 1].astype(np.int64) | (packets[:, 2].astype(np.int64) << 8)  # sender id, uint16 LE
         claimed = claimed[claimed < self._claimed.shape[0]]
-        if not self._claimed[claimed].all():
+        if np.count_nonzero(self._claimed[claimed]) != claimed.shape[0]:
             self._claimed[claimed] = True
             self._candidates = np.flatnonzero(self._claimed).astype(np.int64)
 
@@ -151,7 +151,7 @@ class RobotState:
 
     def _fold_fixes(self, obs: Observation, t: float) -> None:
         new = np.asarray(obs.pose_new, dtype=bool)
-        if not new.any():
+        if not np.count_nonzero(new):
             return
         pose = np.asarray(obs.pose, dtype=float)
         rows = np.flatnonzero(new)
@@ -184,7 +184,7 @@ class RobotState:
     def _validated_sensors(self, obs: Observation) -> SensorView:
         ir = np.asarray(obs.ir, dtype=float).reshape(self.n, 2)
         bad = np.isnan(ir) | (ir < 0)
-        if bad.any():
+        if np.count_nonzero(bad):
             self.counters.nonfinite_ir += int(bad.sum())
             ir = np.where(bad, np.inf, ir)
         return SensorView(
@@ -233,15 +233,15 @@ class RobotState:
         n = self.n
         packets = np.zeros((n, PACKET_LEN), dtype=np.uint8)
         period = self.params.radio.period
-        if np.isnan(self._next_tx).any():
+        if np.count_nonzero(np.isnan(self._next_tx)):
             self._next_tx = np.where(np.isnan(self._next_tx), self.t + self._next_tx_offset, self._next_tx)
         due = self._next_tx <= self.t + 1e-9
-        if due.any():
+        if np.count_nonzero(due):
             late = self.t - self._next_tx[due]
             self._next_tx[due] += period * (np.floor(late / period + 1e-9) + 1.0)
         ok = due & self.position_known
-        self.counters.untransmitted += int((due & ~ok).sum())
-        self.counters.transmitted += int(ok.sum())
-        if ok.any():
+        self.counters.untransmitted += int(np.count_nonzero(due & ~ok))
+        self.counters.transmitted += int(np.count_nonzero(ok))
+        if np.count_nonzero(ok):
             packets[ok] = encode(self.ids[ok], self.xy[ok], self.state_byte()[ok])
         return ok, packets

@@ -62,7 +62,7 @@ class AvoidOtherAgents(Behavior):
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         a = self.params.avoid
         nb = ctx.nb
-        if not (nb.known & (nb.dist < a.delta_avoid)).any():
+        if not np.count_nonzero(nb.known & (nb.dist < a.delta_avoid)):
             return Motion.idle(ctx.n, self.source)
         bearings = nb.bearing(ctx.heading)
         with np.errstate(invalid="ignore"):
@@ -71,7 +71,7 @@ class AvoidOtherAgents(Behavior):
             among &= ~nb.kin(ctx.state.holding)
         idx, dist = nearest(nb, 1, a.delta_avoid, among)
         active = idx[:, 0] >= 0
-        if not active.any():
+        if not np.count_nonzero(active):
             return Motion.idle(ctx.n, self.source)
         bearing = bearings[np.arange(ctx.n), np.maximum(idx[:, 0], 0)]
         turn = np.where(bearing > 0, -a.agent_turn, a.agent_turn)  # agent on the left: turn right
@@ -132,7 +132,7 @@ class AvoidEverythingElse(Behavior):
         waited = np.where(both, np.where(mode == WAIT, waited + dt, 0.0), 0.0)
         mode = np.where(both, WAIT, mode)
         give_up = both & (waited >= a.wait_time)
-        if give_up.any():
+        if np.count_nonzero(give_up):
             turn = ctx.rng.uniform(a.random_turn_min, a.random_turn_max, size=ctx.n)
             side = ctx.rng.choice([-1.0, 1.0], size=ctx.n)
             after = np.where(give_up, turn, after)
@@ -202,14 +202,14 @@ class Wander(Behavior):
         left = self.left - np.abs(ctx.v_last) * ctx.dt
         target, turn_time = self.target, self.turn_time - ctx.dt  # target is rebound below, never written
         start = left <= 0
-        if start.any():
+        if np.count_nonzero(start):
             u = ctx.rng.uniform(-p.max_turn, p.max_turn, size=ctx.n)
             target = np.where(start, wrap(ctx.heading + u), target)
             rate = max(self.params.motion.max_turn_rate, 1e-9)
             turn_time = np.where(start, np.abs(u) / rate + p.turn_timeout, turn_time)
             left = np.where(start, p.d_forward, left)
         turning = np.isfinite(target)
-        if turning.any():
+        if np.count_nonzero(turning):
             err = np.where(turning, wrap(target - ctx.heading), 0.0)
             done = turning & ((np.abs(err) < p.turn_tolerance) | (turn_time <= 0))
             target = np.where(done, np.nan, target)
