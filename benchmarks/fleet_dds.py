@@ -15,7 +15,7 @@ this process and its children over the whole run including start-up.
 (robot, tick) IR messages missing from the bag, ``recorded`` the messages in
 the bag.
 
-    python benchmarks/fleet_dds.py [--counts 5 10 20 50] [--layouts one multi] [--duration 30]
+    python benchmarks/fleet_dds.py [--counts 5 10 20 50] [--layouts one multi] [--duration 30] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -84,16 +84,24 @@ def main() -> None:
     ap.add_argument("--layouts", nargs="+", default=["one", "multi"], choices=["one", "multi"])
     ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run (default 30)")
     ap.add_argument("--task", default="learned")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="runs per row; the row is the run with the median real-time factor, followed by the "
+                         "range of all runs (the machine may be shared: take medians)")
     args = ap.parse_args()
     print(f"{'robots':>6} {'nodes':>5} {'layout':>6} {'sim_s':>6} {'wall_s':>7} {'real-time':>9} {'cpu%':>5} "
           f"{'ticks':>6} {'msg/rt':>6} {'ir_lost':>7} {'recorded':>8}", flush=True)
     for layout in args.layouts:
         for n in args.counts:
-            r = run(n, layout, args.duration, args.task)
+            runs = sorted((run(n, layout, args.duration, args.task) for _ in range(max(1, args.repeats))),
+                          key=lambda x: x["rtf"])
+            r = runs[len(runs) // 2]
+            spread = f"  (runs {runs[0]['rtf']:.2f}x-{runs[-1]['rtf']:.2f}x)" if len(runs) > 1 else ""
+            lost = [x["lost"] for x in runs]
             print(f"{r['robots']:>6} {r['nodes']:>5} {layout:>6} {r['sim']:>6.1f} {r['wall']:>7.1f} "
                   f"{r['rtf']:>8.2f}x {r['cpu']:>5.0f} {r['ticks']:>6} {r['per_rt']:>6.2f} {r['lost']:>7} "
                   f"{r['recorded']:>8}"
-                  + ("  (node failures!)" if r["failures"] else ""), flush=True)
+                  + spread + (f"  (ir_lost per run {lost})" if any(lost) else "")
+                  + ("  (node failures!)" if any(x["failures"] for x in runs) else ""), flush=True)
 
 
 if __name__ == "__main__":
