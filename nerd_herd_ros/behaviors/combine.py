@@ -75,10 +75,12 @@ class SumNode(Node):
         parts = [outputs[c] for c in self.children]
         for w, m in zip(self.weights, parts, strict=True):
             assert m is not None
-            out.vec = out.vec + w * m.vec
+            out.vec += w * m.vec  # out owns its arrays (a fresh idle): in place, the same sums
             out.active |= m.active
             out.hold |= m.hold
-            out.grip = np.where((out.grip == GRIP_NONE) & (m.grip != GRIP_NONE), m.grip, out.grip).astype(np.int8)
+            has = m.grip != GRIP_NONE
+            if np.count_nonzero(has):  # else the grip stays as it is
+                out.grip = np.where((out.grip == GRIP_NONE) & has, m.grip, out.grip).astype(np.int8)
         for m in parts:
             assert m is not None
             if np.count_nonzero(m.direct):

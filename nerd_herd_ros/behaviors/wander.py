@@ -195,7 +195,8 @@ class Wander(Behavior):
 
     def cancel_turn(self, rows: np.ndarray) -> None:
         """Abandon the random turn of ``rows`` (after avoiding, carry on from the current heading)."""
-        self.target = np.where(rows, np.nan, self.target)
+        if np.count_nonzero(rows):
+            self.target = np.where(rows, np.nan, self.target)
 
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         p = self.params.wander
@@ -256,6 +257,9 @@ class SafeWandering(Behavior):
 
     def step(self, ctx: Context, rows: np.ndarray) -> Motion:
         out = self.avoid.step(ctx, rows)
+        if not np.count_nonzero(out.active):
+            # Nothing to avoid: wandering's own (fresh) output, what replacing every row of ``out`` would copy.
+            return self.wander.step(ctx, rows)
         self.wander.cancel_turn(rows & out.active)
         wander = self.wander.step(ctx, rows & ~out.active)
         out.replace(~out.active, wander)
