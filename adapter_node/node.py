@@ -68,7 +68,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
@@ -79,6 +78,7 @@ from nerd_herd_ros import topics
 from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value
+from nerd_herd_ros.ros.run import run_node
 
 ARENA_FRAME = "arena"
 SENSOR_PUB_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -401,25 +401,12 @@ def main(args: list[str] | None = None) -> int:
 
         return radio_relay.main([a for a in argv if a != "--radio-relay"])
     parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node: AdapterNode | None = None
-    code = 0
-    try:
-        node = AdapterNode()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"adapter_node: invalid configuration: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            if rclpy.ok():
-                node.stop_base()
-            print(node.summary())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+
+    def stop(node: AdapterNode) -> None:
+        if rclpy.ok():
+            node.stop_base()
+
+    return run_node("adapter_node", argv, AdapterNode, before_destroy=stop)
 
 
 if __name__ == "__main__":

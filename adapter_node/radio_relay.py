@@ -25,9 +25,7 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
@@ -38,6 +36,7 @@ from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value
+from nerd_herd_ros.ros.run import run_node
 
 QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
@@ -112,23 +111,7 @@ def main(args: list[str] | None = None) -> int:
         epilog="ROS parameters:\n" + "\n".join(f"  {k} (default {v[0]!r}): {v[1]}" for k, v in PARAMETERS.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     ).parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node: RadioRelay | None = None
-    code = 0
-    try:
-        node = RadioRelay()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"radio_relay: invalid configuration: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(node.summary())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("radio_relay", argv, RadioRelay)
 
 
 if __name__ == "__main__":

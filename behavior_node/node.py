@@ -26,9 +26,7 @@ import re
 import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
@@ -45,6 +43,7 @@ from nerd_herd_ros.radio import PACKET_LEN, split_payload
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.run import run_node
 from nerd_herd_ros.ros.stamps import seconds_reader, to_seconds, to_time
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -260,23 +259,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
     parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node: BehaviorNode | None = None
-    code = 0
-    try:
-        node = BehaviorNode()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"behavior_node: invalid configuration: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            print(node.summary())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node("behavior_node", argv, BehaviorNode)
 
 
 if __name__ == "__main__":

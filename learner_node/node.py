@@ -58,8 +58,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -73,6 +71,7 @@ from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.rng import robot_stream
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.run import run_node
 from nerd_herd_ros.ros.stamps import seconds_reader
 
 NODE_NAME = "learner_node"
@@ -533,25 +532,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
     parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node: LearnerNode | None = None
-    code = 0
-    try:
-        node = LearnerNode()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        print(f"{NODE_NAME}: invalid configuration: {exc}", file=sys.stderr)
-        code = EXIT_CONFIG
-    except TableFileRejected as exc:
-        print(f"{NODE_NAME}: {exc}", file=sys.stderr)
-        code = EXIT_TABLE_FILE
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(NODE_NAME, argv, LearnerNode, summary=False,
+                    errors={ConfigError: EXIT_CONFIG, TableFileRejected: EXIT_TABLE_FILE})
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose, PoseArray, TwistStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.task import Future
@@ -40,6 +39,7 @@ from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert, markers
 from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.run import run_node
 from nerd_herd_ros.ros.stamps import to_seconds, to_time
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.simulator import Simulator
@@ -336,25 +336,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
     parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node: SimNode | None = None
-    code = 0
-    try:
-        node = SimNode()
+
+    def spin(node: SimNode) -> None:
         while rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.1)
-        print(node.summary())
-    except ConfigError as exc:
-        print(f"sim_node: invalid configuration: {exc}", file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if node is not None:
-            print(node.summary())
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+
+    return run_node("sim_node", argv, SimNode, spin=spin)
 
 
 if __name__ == "__main__":
