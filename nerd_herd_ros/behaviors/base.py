@@ -84,5 +84,10 @@ class Behavior(ABC):
 
     @staticmethod
     def commit(rows: np.ndarray, new: np.ndarray, old: np.ndarray) -> np.ndarray:
-        """``new`` where ``rows`` else ``old`` (memory update restricted to the used rows)."""
+        """``new`` where ``rows`` else ``old`` (memory update restricted to the used rows).
+
+        Where every row is used this is ``new`` itself, not a copy: pass an array the caller owns.
+        """
+        if np.count_nonzero(rows) == rows.size and new.dtype == old.dtype and new.shape == old.shape:
+            return new
         return np.where(rows.reshape(rows.shape + (1,) * (new.ndim - 1)), new, old)
