@@ -164,14 +164,26 @@ def select(outputs: Sequence[Motion], choice: np.ndarray, n: int, source: int = 
     if n and outputs:
         lo, hi = int(choice.min()), int(choice.max())
         if 0 <= lo and hi < len(outputs):
-            # Every row takes some option: start from a copy of the lowest one instead of an idle output
-            # (the rows are disjoint, so the order of the replacements does not matter: the same values).
-            first = outputs[lo]
-            out = first.copy()
-            out.grip = out.grip.astype(np.int8, copy=False)
-            for k in range(lo + 1, hi + 1):
-                out.replace(choice == k, outputs[k])
-            return out
+            if lo == hi:  # one option for every row: plain copies (what replace gives)
+                out = outputs[lo].copy()
+                out.grip = out.grip.astype(np.int8, copy=False)
+                return out
+            if hi - lo < 32:  # ndarray.choose takes at most 32 choices
+                # Every row takes some option: gather each field row by row (the values replace would give).
+                opts = outputs[lo:hi + 1]
+                idx = choice - lo if lo else choice
+                out = object.__new__(Motion)
+                out.__dict__.update(
+                    vec=idx[:, None].choose([m.vec for m in opts]),
+                    active=idx.choose([m.active for m in opts]),
+                    direct=idx.choose([m.direct for m in opts]),
+                    v=idx.choose([m.v for m in opts]),
+                    w=idx.choose([m.w for m in opts]),
+                    grip=idx.choose([m.grip for m in opts]).astype(np.int8, copy=False),
+                    hold=idx.choose([m.hold for m in opts]),
+                    source=idx.choose([m.source for m in opts]),
+                )
+                return out
     out = Motion.idle(n, source)
     for k, m in enumerate(outputs):
         out.replace(choice == k, m)
