@@ -114,17 +114,19 @@ class AvoidEverythingElse(Behavior):
             self.clear_time = np.where(rows, self.clear_time + dt, self.clear_time)
             self.streak_count = np.where(rows & (self.clear_time > a.streak_reset), 0, self.streak_count)
             return Motion.idle(ctx.n, self.source)
-        mode, timer, sign, after = self.mode.copy(), self.timer.copy(), self.sign.copy(), self.after.copy()
-        streak_sign, streak_count = self.streak_sign.copy(), self.streak_count.copy()
-        clear_time, waited = self.clear_time.copy(), self.waited.copy()
+        # The memory arrays are only ever rebound (np.where), never written: no copies needed.
+        mode, timer, sign, after = self.mode, self.timer, self.sign, self.after
+        streak_sign, streak_count = self.streak_sign, self.streak_count
+        clear_time, waited = self.clear_time, self.waited
 
         # 1. Motor programs under way count down; a rear contact ends backing up.
         program = (mode == TURN) | (mode == BACKUP)
-        timer = np.where(program, timer - dt, timer)
-        backed = (mode == BACKUP) & ((timer <= 0) | rear)
-        mode = np.where(backed, TURN, mode)
-        timer = np.where(backed, after / a.turn_rate, timer)
-        mode = np.where((mode == TURN) & (timer <= 0), FREE, mode)
+        if np.count_nonzero(program):  # else nothing below changes
+            timer = np.where(program, timer - dt, timer)
+            backed = (mode == BACKUP) & ((timer <= 0) | rear)
+            mode = np.where(backed, TURN, mode)
+            timer = np.where(backed, after / a.turn_rate, timer)
+            mode = np.where((mode == TURN) & (timer <= 0), FREE, mode)
 
         # 2. Robots not in a program react to what they sense now.
         deciding = (mode == FREE) | (mode == WAIT)
@@ -137,20 +139,21 @@ class AvoidEverythingElse(Behavior):
             side = ctx.rng.choice([-1.0, 1.0], size=ctx.n)
             after = np.where(give_up, turn, after)
             sign = np.where(give_up, side, sign)
-        mode = np.where(give_up, BACKUP, mode)
-        timer = np.where(give_up, a.backup_time, timer)
-        waited = np.where(give_up, 0.0, waited)
+            mode = np.where(give_up, BACKUP, mode)
+            timer = np.where(give_up, a.backup_time, timer)
+            waited = np.where(give_up, 0.0, waited)
 
         one = deciding & (left ^ right)
-        turn_sign = np.where(right, 1.0, -1.0)  # obstacle on the right only: turn left (+)
-        streak_count = np.where(one, np.where(streak_sign == turn_sign, streak_count + 1, 1), streak_count)
-        streak_sign = np.where(one, turn_sign, streak_sign)
-        big = one & (streak_count > a.streak)  # this would be one turn more than `streak` in a row
-        mode = np.where(big, BACKUP, np.where(one, TURN, mode))
-        timer = np.where(big, a.backup_time, np.where(one, a.turn_angle / a.turn_rate, timer))
-        after = np.where(big, a.backup_turn_angle, after)
-        sign = np.where(one, turn_sign, sign)
-        streak_count = np.where(big, 0, streak_count)
+        if np.count_nonzero(one):  # else nothing below changes
+            turn_sign = np.where(right, 1.0, -1.0)  # obstacle on the right only: turn left (+)
+            streak_count = np.where(one, np.where(streak_sign == turn_sign, streak_count + 1, 1), streak_count)
+            streak_sign = np.where(one, turn_sign, streak_sign)
+            big = one & (streak_count > a.streak)  # this would be one turn more than `streak` in a row
+            mode = np.where(big, BACKUP, np.where(one, TURN, mode))
+            timer = np.where(big, a.backup_time, np.where(one, a.turn_angle / a.turn_rate, timer))
+            after = np.where(big, a.backup_turn_angle, after)
+            sign = np.where(one, turn_sign, sign)
+            streak_count = np.where(big, 0, streak_count)
 
         clear = deciding & ~left & ~right
         mode = np.where(clear, FREE, mode)
