@@ -146,7 +146,10 @@ class RobotState:
     def _dead_reckon(self, v: np.ndarray, w: np.ndarray, dt: float) -> None:
         mid = self.heading + 0.5 * w * dt
         step = v * dt
-        self.xy = self.xy + np.column_stack([step * np.cos(mid), step * np.sin(mid)])
+        d = np.empty((mid.shape[0], 2))  # = np.column_stack([step * cos, step * sin]) without its overhead
+        np.multiply(step, np.cos(mid), out=d[:, 0])
+        np.multiply(step, np.sin(mid), out=d[:, 1])
+        self.xy = self.xy + d
         self.heading = wrap(self.heading + w * dt)
 
     def _fold_fixes(self, obs: Observation, t: float) -> None:
