@@ -84,6 +84,11 @@ class ProgressEstimators:
         """Evaluate the estimators of the robots in mask ``rows`` whose period has elapsed."""
         p = self.params
         due = rows & (t - self.last_eval >= p.period - _EPS)
+        if not due.any():  # between evaluations (most ticks): no reinforcement, no state change
+            none = np.zeros(due.shape[0])
+            stop = np.zeros(due.shape[0], dtype=bool)
+            return ProgressStep(intruder=none, homing=none.copy(), terminate_intruder=stop,
+                                terminate_homing=stop.copy())
         active_i = due & ((conditions & NEAR_INTRUDER) != 0)
         active_h = due & ((conditions & HAVE_PUCK) != 0)
 

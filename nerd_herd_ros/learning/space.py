@@ -170,6 +170,8 @@ def check_events(events: object, n: int) -> np.ndarray:
         if not np.issubdtype(arr.dtype, np.integer) or (arr.size and (arr.min() < 0 or arr.max() > 1)):
             raise ValueError(f"events: expected booleans (or 0/1 integers), got dtype {arr.dtype}")
         arr = arr.astype(bool)
+    if not arr.any():  # the usual tick: nothing happened, nothing can contradict
+        return arr
     for a, b in ((E_GD, E_BD), (E_GW, E_BW), (E_GW, E_SLEEP), (E_BW, E_SLEEP)):
         bad = np.flatnonzero(arr[:, a] & arr[:, b])
         if bad.size:
