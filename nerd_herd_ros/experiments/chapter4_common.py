@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from . import stats
-from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
+from .common import column, distances, own_rng, place, plt, select  # noqa: F401 (re-exported)
 from .stats import fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
@@ -149,14 +149,6 @@ class Odometer:
         self.active += dt * ((step > _EPS_XY) | (turn > _EPS_TH))
         self.last = poses.copy()
         return step
-
-
-def distances(xy: np.ndarray) -> np.ndarray:
-    """``(n, n)`` true centre distances, ``inf`` on the diagonal."""
-    xy = np.asarray(xy, dtype=float)[:, :2]
-    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-    np.fill_diagonal(d, np.inf)
-    return d
 
 
 def dispersed(xy: np.ndarray, delta: float) -> bool:

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import stats
 from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
+from .common import distances as pairwise  # noqa: F401 (re-exported)
 from .stats import finite, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
@@ -90,14 +91,6 @@ def in_box(xy: np.ndarray, box: Sequence[float]) -> np.ndarray:
     """``(n,)``: the points lie in the rectangle x0, y0, x1, y1 (inclusive)."""
     x0, y0, x1, y1 = box
     return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
-
-
-def pairwise(xy: np.ndarray) -> np.ndarray:
-    """``(n, n)`` true centre distances, ``inf`` on the diagonal."""
-    xy = np.asarray(xy, dtype=float)[:, :2]
-    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
-    np.fill_diagonal(d, np.inf)
-    return d
 
 
 def components(xy: np.ndarray, link: float) -> int:

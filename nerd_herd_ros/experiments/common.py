@@ -35,6 +35,14 @@ def place(sim: Any, poses: np.ndarray) -> Any:
     return sim.observe()
 
 
+def distances(xy: np.ndarray) -> np.ndarray:
+    """``(n, n)`` true centre distances, ``inf`` on the diagonal."""
+    xy = np.asarray(xy, dtype=float)[:, :2]
+    d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    np.fill_diagonal(d, np.inf)
+    return d
+
+
 def plt() -> Any:
     """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files)."""
     import matplotlib
