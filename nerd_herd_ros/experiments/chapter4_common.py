@@ -32,7 +32,7 @@ import numpy as np
 
 from . import stats
 from .common import column, distances, own_rng, place, plt, select  # noqa: F401 (re-exported)
-from .stats import fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
+from .stats import cell_text, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
 #: How "moves per agent" is measured (thesis Figures 4-18, 4-19, 4-21 count moves in the discrete
@@ -273,16 +273,6 @@ def ratio_ci(num: Sequence[float], den: Sequence[float], seed: int = 0, draws: i
     r = r[np.isfinite(r)]
     lo, hi = (np.percentile(r, [2.5, 97.5]) if r.size else (math.nan, math.nan))
     return {"ratio": float(a.mean() / b.mean()), "ci_low": float(lo), "ci_high": float(hi)}
-
-
-def cell_text(values: Sequence[float], spec: str = ".1f") -> str:
-    """``mean ± sd (lo–hi)`` for a markdown table cell."""
-    s = stats.summarize(list(values))
-    if s.n == 0:
-        return "–"
-    if s.n < 2:
-        return f"{s.mean:{spec}} (n 1)"
-    return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
 
 
 def capped(values: Iterable[float], cap: float) -> list[float]:

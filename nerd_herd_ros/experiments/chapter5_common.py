@@ -19,7 +19,7 @@ does not have lives here too:
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ import numpy as np
 from . import stats
 from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
 from .common import distances as pairwise  # noqa: F401 (re-exported)
+from .stats import cell_text as cell  # noqa: F401 (re-exported)
 from .stats import finite, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
@@ -118,16 +119,6 @@ def streaks(flags: Sequence[bool], dt: float) -> list[float]:
 
 
 # ------------------------------------------------------------------------------------------------ statistics
-
-
-def cell(values: Iterable[Any], spec: str = ".1f") -> str:
-    """``mean ± sd (lo–hi)`` for a markdown table cell (95 % CI of the mean)."""
-    s = stats.summarize(finite(values))
-    if s.n == 0:
-        return "–"
-    if s.n < 2:
-        return f"{s.mean:{spec}} (n 1)"
-    return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
 
 
 def trend_text(t: Mapping[str, Any]) -> str:

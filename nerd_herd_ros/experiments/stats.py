@@ -219,3 +219,13 @@ def fmt_p(p: Any) -> str:
     if p is None or not math.isfinite(float(p)):
         return "n/a"
     return "< 1e-4" if p < 1e-4 else f"{p:.2g}"
+
+
+def cell_text(values: Iterable[Any], spec: str = ".1f") -> str:
+    """``mean ± sd (lo–hi)`` of the finite values for a markdown table cell (95 % CI of the mean)."""
+    s = summarize(finite(values))
+    if s.n == 0:
+        return "–"
+    if s.n < 2:
+        return f"{s.mean:{spec}} (n 1)"
+    return f"{s.mean:{spec}} ± {s.std:{spec}} ({s.ci_low:{spec}}–{s.ci_high:{spec}})"
