@@ -267,10 +267,11 @@ class Learner:
             self._condition[sel] = c[sel]
             self._selections[sel, c[sel], choice] += 1
             self._progress.restart(started, t, d_i, d_h)
-            clock = ev[sel][:, [E_GW, E_BW, E_SLEEP]].any(axis=1)
-            new_run = sel[(choice != previous) | clock | by_estimator[sel]]
-            self._run_seen[new_run] = np.nan
-            self._run_seen[sel, c[sel]] = t
+            if self._run_credit:
+                clock = ev[sel][:, [E_GW, E_BW, E_SLEEP]].any(axis=1)
+                new_run = sel[(choice != previous) | clock | by_estimator[sel]]
+                self._run_seen[new_run] = np.nan
+                self._run_seen[sel, c[sel]] = t
 
         self._visits[np.arange(n), c] += 1
         self._t = t
