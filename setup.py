@@ -34,6 +34,7 @@ setup(
     ],
     install_requires=[
         "numpy",
+        "numba>=0.57",
         "pymunk>=7",
         "pyyaml",
         "scipy",

@@ -18,6 +18,7 @@ from collections import deque
 import numpy as np
 from scipy.spatial import cKDTree
 
+from nerd_herd_ros.sim import kernels
 from nerd_herd_ros.sim.config import RadioConfig
 from nerd_herd_ros.sim.geometry import wrap_angle
 
@@ -77,12 +78,8 @@ class BroadcastMedium:
             return
         n = true_xy.shape[0]
         if tree is None or senders.shape[0] * n <= _BRUTE_FORCE_PAIRS:
-            x, y = true_xy[:, 0], true_xy[:, 1]
-            dx = x[senders][:, None] - x
-            dy = y[senders][:, None] - y
-            reach = dx * dx + dy * dy <= self.cfg.range ** 2
-            reach[np.arange(senders.shape[0]), senders] = False  # a sender does not receive itself
-            src, rx = reach.nonzero()
+            src, rx = kernels.reach_pairs(np.ascontiguousarray(true_xy[:, 0]), np.ascontiguousarray(true_xy[:, 1]),
+                                          senders.astype(np.int64, copy=False), self.cfg.range ** 2)
         else:
             lists = tree.query_ball_point(true_xy[senders], self.cfg.range)
             lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=senders.shape[0])
