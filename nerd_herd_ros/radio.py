@@ -22,9 +22,11 @@ Everything here works on arrays of packets ``(m, PACKET_LEN)``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 PACKET_LEN = 9
 MAGIC = 0xA5
@@ -83,9 +85,33 @@ def crc8(data: np.ndarray) -> np.ndarray:
     return np.bitwise_xor.reduce(table.take(offsets + data), axis=1)
 
 
-#: The packet layout as a record (little endian, packed: 9 bytes).
-_PACKET_DTYPE = np.dtype([("magic", "u1"), ("id", "<u2"), ("xy", "<i2", (2,)), ("state", "u1"), ("crc", "u1")])
-assert _PACKET_DTYPE.itemsize == PACKET_LEN
+@njit(cache=True, nogil=True)
+def _pack(ids, xy, state, table, out):  # noqa: ANN001, ANN202
+    """Write packets into ``out`` ``(m, PACKET_LEN)``; 0, or 1 for a non-finite position, 2 for an id not in 16 bits.
+
+    Byte for byte the layout of the module docstring: ``rint`` centimetres
+    clipped to int16, little endian, and the byte-serial CRC-8.
+    """
+    for r in range(ids.shape[0]):
+        if not (math.isfinite(xy[r, 0]) and math.isfinite(xy[r, 1])):
+            return 1
+        if ids[r] < 0 or ids[r] > 0xFFFF:
+            return 2
+    for r in range(ids.shape[0]):
+        out[r, 0] = MAGIC
+        out[r, 1] = ids[r] & 0xFF
+        out[r, 2] = ids[r] >> 8
+        for k in range(2):
+            cm = min(max(np.rint(xy[r, k] * 100.0), -32768.0), 32767.0)
+            word = int(cm) & 0xFFFF
+            out[r, 3 + 2 * k] = word & 0xFF
+            out[r, 4 + 2 * k] = word >> 8
+        out[r, 7] = state[r] & 0xFF
+        crc = 0
+        for col in range(8):
+            crc = table[crc ^ out[r, col]]
+        out[r, 8] = crc
+    return 0
 
 
 def encode(ids: np.ndarray, xy: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -95,22 +121,17 @@ def encode(ids: np.ndarray, xy: np.ndarray, state: np.ndarray) -> np.ndarray:
     not encodable and raise ``ValueError`` (a robot without a position fix
     must not transmit one).
     """
-    ids = np.asarray(ids, dtype=np.int64).reshape(-1)
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    state = np.asarray(state, dtype=np.int64).reshape(-1)
-    if not np.isfinite(xy).all():
+    ids = np.ascontiguousarray(ids, dtype=np.int64).reshape(-1)
+    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+    state = np.ascontiguousarray(state, dtype=np.int64).reshape(-1)
+    if state.shape[0] != ids.shape[0] or xy.shape[0] != ids.shape[0]:
+        raise ValueError(f"radio.encode: {ids.shape[0]} ids, {xy.shape[0]} positions, {state.shape[0]} states")
+    out = np.empty((ids.shape[0], PACKET_LEN), dtype=np.uint8)
+    err = _pack(ids, xy, state, _CRC_TABLE, out)
+    if err == 1:
         raise ValueError("radio.encode: position must be finite")
-    if ids.shape[0] and (ids.min() < 0 or ids.max() > 0xFFFF):
+    if err == 2:
         raise ValueError("radio.encode: robot id must fit in 16 bits")
-    m = ids.shape[0]
-    out = np.empty((m, PACKET_LEN), dtype=np.uint8)
-    rec = out.view(_PACKET_DTYPE)[:, 0]  # the same bytes, by field
-    rec["magic"] = MAGIC
-    rec["id"] = ids
-    # np.minimum(np.maximum(...)) is np.clip on finite values without its Python overhead.
-    rec["xy"] = np.minimum(np.maximum(np.rint(xy * 100.0), -32768), 32767)
-    rec["state"] = state & 0xFF
-    out[:, 8] = crc8(out[:, :8])
     return out
 
 

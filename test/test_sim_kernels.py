@@ -200,3 +200,63 @@ def test_reach_kernel_matches_the_array_expressions(seed: int, n: int, senders: 
     np.testing.assert_array_equal(src, ref_src)
     np.testing.assert_array_equal(rx, ref_rx)
     assert not np.any(snd[src] == rx)
+
+
+def ref_encode(ids, xy, state):  # noqa: ANN001, ANN201
+    """The packet as a numpy record (the layout of nerd_herd_ros.radio's docstring)."""
+    from nerd_herd_ros.radio import MAGIC, _crc8_serial
+
+    dtype = np.dtype([("magic", "u1"), ("id", "<u2"), ("xy", "<i2", (2,)), ("state", "u1"), ("crc", "u1")])
+    out = np.empty((ids.shape[0], 9), dtype=np.uint8)
+    rec = out.view(dtype)[:, 0]
+    rec["magic"] = MAGIC
+    rec["id"] = ids
+    rec["xy"] = np.clip(np.rint(xy * 100.0), -32768, 32767)
+    rec["state"] = state & 0xFF
+    out[:, 8] = _crc8_serial(out[:, :8])
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_encode_matches_the_record_layout(seed: int) -> None:
+    from nerd_herd_ros.radio import decode, encode
+
+    rng = np.random.default_rng(seed)
+    m = 40
+    ids = rng.integers(0, 0x10000, m)
+    xy = rng.uniform(-400.0, 400.0, (m, 2))  # beyond the int16 centimetre range both ways
+    xy[:4] = [[0.005, -0.005], [0.015, -0.015], [327.67, -327.68], [-0.0, 1e-9]]  # rint halves, the limits
+    state = rng.integers(-300, 600, m)
+    pk = encode(ids, xy, state)
+    np.testing.assert_array_equal(pk, ref_encode(ids, xy, state))
+    dec = decode(pk)
+    assert dec.valid.all() and np.array_equal(dec.ids, ids)
+
+
+def ref_copies(src, rx, arrived, bad, u, packets):  # noqa: ANN001, ANN201
+    src, rx = src[arrived], rx[arrived]
+    out = packets[src]
+    rows = bad.nonzero()[0]
+    cols = (u[:, 0] * packets.shape[1]).astype(np.int64)
+    out[rows, cols] ^= (1 + u[:, 1] * 255).astype(np.uint8)
+    order = np.argsort(rx, kind="stable")
+    return rx[order], out[order]
+
+
+@pytest.mark.parametrize(("seed", "n", "m", "loss", "corruption"), [
+    (0, 50, 200, 0.3, 0.1), (1, 5, 12, 0.0, 0.0), (2, 5, 12, 1.0, 0.5), (3, 20, 60, 0.5, 1.0), (4, 3, 0, 0.5, 0.5),
+])
+def test_radio_copies_match_the_array_expressions(seed: int, n: int, m: int, loss: float, corruption: float) -> None:
+    rng = np.random.default_rng(seed)
+    packets = rng.integers(0, 256, (7, 9), dtype=np.uint8)
+    src = rng.integers(0, 7, m)
+    rx = rng.integers(0, n, m)
+    arrived = rng.uniform(size=m) >= loss
+    bad = rng.uniform(size=int(arrived.sum())) < corruption
+    u = rng.random((int(bad.sum()), 2))
+    got_rx, got = kernels.radio_copies(src, rx, arrived, bad, u, packets, n)
+    want_rx, want = ref_copies(src, rx, arrived, bad, u, packets)
+    np.testing.assert_array_equal(got_rx, want_rx)
+    np.testing.assert_array_equal(got, want)
+    # A corrupted copy differs from what its sender sent (the XOR mask is never zero).
+    assert (got != packets[src[arrived]][np.argsort(rx[arrived], kind="stable")]).any(axis=1).sum() == bad.sum()

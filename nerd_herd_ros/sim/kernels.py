@@ -228,3 +228,67 @@ def reach_pairs(x, y, senders, range2):  # noqa: ANN001, ANN201
                 rx[m] = j
                 m += 1
     return src[:m], rx[:m]
+
+
+@njit(**_JIT)
+def kinds_of(ids, keys, kinds, out):  # noqa: ANN001, ANN201
+    """``out[k]`` = ``kinds[p]`` where ``keys[p] == ids[k]`` (``keys`` sorted), else -1."""
+    last = keys.shape[0] - 1
+    for k in range(ids.shape[0]):
+        p = np.searchsorted(keys, ids[k])
+        if p > last:
+            p = last
+        out[k] = kinds[p] if keys[p] == ids[k] else -1
+
+
+@njit(**_JIT)
+def apply_fixes(rows, true_pose, noise_xy, jump_xy, noise_heading, pose, t_fix, next_fix, t, period):  # noqa: ANN001, ANN201
+    """Store the fixes of robots ``rows``: true pose plus the drawn noise and jumps, heading wrapped to [-pi, pi).
+
+    ``next_fix`` of each advances by whole periods past ``t``.
+    """
+    two_pi = 2.0 * np.pi
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        pose[i, 0] = (true_pose[i, 0] + noise_xy[k, 0]) + jump_xy[k, 0]
+        pose[i, 1] = (true_pose[i, 1] + noise_xy[k, 1]) + jump_xy[k, 1]
+        pose[i, 2] = (true_pose[i, 2] + noise_heading[k] + np.pi) % two_pi - np.pi
+        t_fix[i] = t
+        last = next_fix[i]
+        next_fix[i] = last + period * np.ceil((t + 1e-9 - last) / period + 1e-12)
+
+
+@njit(**_JIT)
+def radio_copies(src, rx, arrived, bad, u, packets, n):  # noqa: ANN001, ANN201
+    """The delivered copies: ``(rx, packets)`` ordered by receiver (stable), garbled where ``bad``.
+
+    Copy ``k`` goes from sender row ``src[k]`` to receiver ``rx[k]`` and
+    arrives where ``arrived[k]``; ``bad`` flags the arrived copies (in order)
+    that are corrupted, and row ``r`` of ``u`` ``(count(bad), 2)`` picks the
+    byte (``u[r, 0]``) and the non-zero XOR mask (``u[r, 1]``) of the ``r``-th
+    corrupted one.
+    """
+    length = packets.shape[1]
+    kept = np.flatnonzero(arrived)
+    m = kept.shape[0]
+    counts = np.zeros(n + 1, dtype=np.int64)
+    for q in range(m):
+        counts[rx[kept[q]] + 1] += 1
+    for i in range(n):
+        counts[i + 1] += counts[i]
+    out_rx = np.empty(m, dtype=np.int64)
+    out = np.empty((m, length), dtype=np.uint8)
+    r = 0
+    for q in range(m):
+        k = kept[q]
+        j = rx[k]
+        slot = counts[j]
+        counts[j] += 1
+        out_rx[slot] = j
+        for b in range(length):
+            out[slot, b] = packets[src[k], b]
+        if bad[q]:
+            col = int(u[r, 0] * length)
+            out[slot, col] ^= np.uint8(1 + u[r, 1] * 255)
+            r += 1
+    return out_rx, out

@@ -20,7 +20,6 @@ from scipy.spatial import cKDTree
 
 from nerd_herd_ros.sim import kernels
 from nerd_herd_ros.sim.config import RadioConfig
-from nerd_herd_ros.sim.geometry import wrap_angle
 
 #: Below this many sender-receiver pairs, brute force beats a k-d tree query.
 _BRUTE_FORCE_PAIRS = 50000
@@ -43,19 +42,17 @@ class PositionFixes:
         if k == 0:
             return due
         c = self.cfg
-        xy = true_pose[rows, :2] + rng.normal(0.0, c.position_noise, size=(k, 2))
+        noise = rng.normal(0.0, c.position_noise, size=(k, 2))
+        jump_xy = np.zeros((k, 2))
         jump = rng.uniform(size=k) < c.jump_probability
         m = np.count_nonzero(jump)
         if m:
             size = rng.exponential(c.jump_size, size=m)
             phi = rng.uniform(-np.pi, np.pi, size=m)
-            xy[jump] += np.column_stack([size * np.cos(phi), size * np.sin(phi)])
-        heading = wrap_angle(true_pose[rows, 2] + rng.normal(0.0, c.heading_noise, size=k))
-        self.pose[rows, :2] = xy
-        self.pose[rows, 2] = heading
-        self.t[rows] = t
-        last = self.next_fix[rows]
-        self.next_fix[rows] = last + self.period * np.ceil((t + 1e-9 - last) / self.period + 1e-12)
+            jump_xy[jump] = np.column_stack([size * np.cos(phi), size * np.sin(phi)])
+        heading_noise = rng.normal(0.0, c.heading_noise, size=k)
+        kernels.apply_fixes(rows, true_pose, noise, jump_xy, heading_noise, self.pose, self.t, self.next_fix,
+                            float(t), self.period)
         return due
 
 
@@ -92,19 +89,14 @@ class BroadcastMedium:
         m = rx.shape[0]
         self.sent += m
         arrived = rng.uniform(size=m) >= self.cfg.loss
-        self.lost += int(m - np.count_nonzero(arrived))
-        src, rx = src[arrived], rx[arrived]
-        out = packets[src]  # a copy (fancy indexing)
-        bad = rng.uniform(size=rx.shape[0]) < self.cfg.corruption
-        if np.count_nonzero(bad):
-            rows = bad.nonzero()[0]
-            u = rng.random((rows.shape[0], 2))
-            cols = (u[:, 0] * self.packet_len).astype(np.int64)
-            flips = (1 + u[:, 1] * 255).astype(np.uint8)  # a non-zero XOR mask: the byte really changes
-            out[rows, cols] ^= flips
-            self.corrupted += int(rows.shape[0])
-        order = np.argsort(rx, kind="stable")
-        self.queue.append((tick + self.delay_ticks, rx[order], out[order]))
+        k = int(np.count_nonzero(arrived))
+        self.lost += m - k
+        bad = rng.uniform(size=k) < self.cfg.corruption
+        n_bad = int(np.count_nonzero(bad))
+        u = rng.random((n_bad, 2)) if n_bad else np.empty((0, 2))  # the byte and a non-zero XOR mask per copy
+        self.corrupted += n_bad
+        rx, out = kernels.radio_copies(src, rx, arrived, bad, u, np.ascontiguousarray(packets, dtype=np.uint8), n)
+        self.queue.append((tick + self.delay_ticks, rx, out))
 
     def deliver(self, tick: int) -> tuple[np.ndarray, np.ndarray]:
         """Packets due at ``tick``: receiver indices ``(m,)`` and packets ``(m, L)``."""

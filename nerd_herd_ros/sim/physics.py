@@ -16,6 +16,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as batch
 
+from nerd_herd_ros.sim import kernels
 from nerd_herd_ros.sim.body import BodyGeometry
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.geometry import boxes_array
@@ -215,19 +216,15 @@ class Physics:
         ints = ints.reshape(k, self._a_int_stride)
         floats = np.frombuffer(self._abuf.float_buf()).reshape(k, self._a_float_stride)
         ab = ints[:, self._a_ids]
-        kinds = self._kind_of_ids(ab.ravel()).reshape(k, 2)
+        kinds = np.empty(2 * k, dtype=np.int64)
+        kernels.kinds_of(ab.ravel(), self._id_keys, self._kind_sorted, kinds)
+        kinds = kinds.reshape(k, 2)
         pa, pb = self._a_pa, self._a_pb
         out = np.empty((k, 6))
         out[:, 0:2] = kinds
         out[:, 2:4] = floats[:, pa : pa + 2]
         out[:, 4:6] = floats[:, pb : pb + 2]
         return out
-
-    def _kind_of_ids(self, ids: np.ndarray) -> np.ndarray:
-        """Robot index (>= 0), ``-2 - puck index``, or -1 (static) for pymunk body ids."""
-        keys = self._id_keys
-        pos = np.minimum(np.searchsorted(keys, ids), keys.shape[0] - 1)
-        return np.where(keys[pos] == ids, self._kind_sorted[pos], -1)
 
     def set_puck_carried(self, j: int, carried: bool) -> None:
         for shape in self.pucks[j].shapes:
