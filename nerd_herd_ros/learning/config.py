@@ -189,6 +189,29 @@ class LearnerParams:
         low=0.0,
         high=1e6,
     )
+    home_changes: str = param(
+        "event",
+        "Ablation of which at-home? changes are events (section 8.4 lists grasp, drop, the clock and the "
+        "estimators). event: every at-home? change ends the running behavior. arrival: a carrying robot "
+        "reaching home is not an event by itself -- the drop reflex that follows it is, so E_gd/E_bd reach the "
+        "pair that carried the puck home (section 8.2: 'as soon as a robot reaches the home region, it drops "
+        "the puck'). never: an at-home? change alone never ends a behavior; its reinforcement goes to the "
+        "condition it was selected in.",
+        choices=("event", "arrival", "never"),
+    )
+    intruder_changes: str = param(
+        "event",
+        "Ablation: event: a near-intruder? change ends the running behavior (section 8.4's example of an "
+        "external event, 'a robot gets in the way of another'); never: it does not, and R_I follows the "
+        "current condition.",
+        choices=("event", "never"),
+    )
+    final_evaluation: bool = param(
+        False,
+        "Ablation: when an event ends a behavior, the progress estimators also evaluate the partial period "
+        "since their last evaluation (status-quo band scaled by the elapsed share of a period) and deliver it "
+        "with the event's R_E; otherwise the partial period is dropped.",
+    )
     events: EventRewardParams = field(default_factory=EventRewardParams)
     progress: ProgressParams = field(default_factory=ProgressParams)
     q_learning: QLearningParams = field(default_factory=QLearningParams)

@@ -38,6 +38,19 @@ The control algorithm, per robot:
    ``credit_window`` seconds.  This is a reproducer's reading of "the
    current condition-behavior pair" (section 8.4), which the thesis does not
    define for a behavior that spans several conditions.
+   Which condition changes are events is an ablation (``home_changes``,
+   ``intruder_changes``; default: every change is one).  With
+   ``home_changes="arrival"`` a carrying robot reaching home does not end its
+   behavior: the drop reflex fires on the next tick and its E_gd (or E_bd)
+   is credited to the pair that carried the puck home (section 8.2: "as soon
+   as a robot reaches the home region, it drops the puck"; the fortuitous
+   reward of section 7.2.2 goes to the behavior that was carrying).  With
+   ``"never"`` an at-home? change alone never ends a behavior and the
+   reinforcement that follows goes to the condition the behavior was
+   selected in.  With ``final_evaluation`` the estimators also evaluate the
+   partial period that an event cuts short.  None of these reaches
+   Table 8.3's 2/3 in the learning experiment (see the README's readings
+   table); they are kept as tested options for the ablation.
 3. Between events, the progress estimators deliver their reinforcement to
    the running pair every evaluation period without terminating it, until
    their patience runs out ("updated asynchronously by any received learning
@@ -62,7 +75,18 @@ from nerd_herd_ros.params import build, to_mapping
 from .config import LearnerParams
 from .policy import percent_correct, top_ranked
 from .progress import ProgressEstimators
-from .space import E_BW, E_GW, E_SLEEP, N_BEHAVIORS, N_CONDITIONS, check_conditions, check_events
+from .space import (
+    AT_HOME,
+    E_BW,
+    E_GW,
+    E_SLEEP,
+    HAVE_PUCK,
+    N_BEHAVIORS,
+    N_CONDITIONS,
+    NEAR_INTRUDER,
+    check_conditions,
+    check_events,
+)
 from .strategies import Strategy, make_strategy
 
 
@@ -229,27 +253,34 @@ class Learner:
 
         reward = np.zeros(n)
         running = self._behavior >= 0
-        changed = running & (c != self._condition)
+        changed = self._condition_events(running, c)
         happened = running & ev.any(axis=1)
 
         by_estimator = np.zeros(n, dtype=bool)
         if self._strategy.uses_progress:
             steady = running & ~changed & ~happened
-            step = self._progress.step(t, steady, c, d_i, d_h)  # steady: c is the running condition
+            # steady: no event; c differs from the running condition only in bits that are not events
+            step = self._progress.step(t, steady, c, d_i, d_h)
             p = self._params
             r_progress = p.weight_intruder * step.intruder + p.weight_homing * step.homing
             signal = np.flatnonzero(steady & ((step.intruder != 0) | (step.homing != 0)))
             if signal.size:
                 self._strategy.reinforce(
-                    self._table, signal, c[signal], self._behavior[signal], r_progress[signal], c[signal]
+                    self._table, signal, self._condition[signal], self._behavior[signal], r_progress[signal],
+                    c[signal]
                 )
                 reward[signal] += r_progress[signal]
             by_estimator = steady & step.terminate
+            if p.final_evaluation:
+                fi, fh = self._progress.final(t, running & (changed | happened), self._condition, d_i, d_h)
+                r_final = p.weight_intruder * fi + p.weight_homing * fh
 
         terminated = changed | happened | by_estimator
         rows = np.flatnonzero(terminated)
         if rows.size:
             r_event = self._strategy.event_reward(ev[rows])
+            if self._strategy.uses_progress and self._params.final_evaluation:
+                r_event = r_event + r_final[rows]
             if self._run_credit:
                 self._credit_run(t, rows, r_event, c)
             else:
@@ -277,6 +308,23 @@ class Learner:
         self._t = t
         self.last = StepReport(reward=reward, terminated=terminated, by_estimator=by_estimator, started=started)
         return self._behavior.copy()
+
+    def _condition_events(self, running: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """``(n,)`` bool: a condition change ends the running behavior (``home_changes``, ``intruder_changes``)."""
+        p = self._params
+        diff = np.where(running, c ^ self._condition, 0)
+        if p.home_changes == "event" and p.intruder_changes == "event":
+            return diff != 0
+        mask = N_CONDITIONS - 1
+        if p.home_changes == "never":
+            mask &= ~AT_HOME
+        if p.intruder_changes == "never":
+            mask &= ~NEAR_INTRUDER
+        changed = (diff & mask) != 0
+        if p.home_changes == "arrival":  # carrying into home: the drop reflex one tick later is the event
+            carrying_home = AT_HOME | HAVE_PUCK
+            changed &= ~((diff == AT_HOME) & ((c & carrying_home) == carrying_home))
+        return changed
 
     def _credit_run(self, t: float, rows: np.ndarray, reward: np.ndarray, conditions: np.ndarray) -> None:
         """Deliver ``reward`` ``(k,)`` to every recent condition of each robot's running behavior."""

@@ -108,3 +108,24 @@ class ProgressEstimators:
         self.ref_home = np.where(due & np.isfinite(d_h), d_h, self.ref_home)
         self.last_eval[due] = t
         return ProgressStep(intruder=r_i, homing=r_h, terminate_intruder=stop_i, terminate_homing=stop_h)
+
+    def final(self, t: float, rows: np.ndarray, conditions: np.ndarray, intruder_distance: np.ndarray,
+              home_distance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Evaluate the partial period of the robots in mask ``rows`` whose behavior an event ends.
+
+        ``conditions`` are the conditions the ending behaviors were selected in
+        (which predicates the estimators were active for).  The status-quo band
+        ``min_change`` is scaled by the elapsed share of a period.  Returns
+        ``(r_intruder, r_homing)`` and changes no state: a restart follows.
+        """
+        p = self.params
+        share = np.clip((t - self.last_eval) / p.period, 0.0, 1.0)
+        ok = rows & (share > _EPS)
+        band = p.min_change * share
+        d_i = np.where(np.isfinite(intruder_distance), intruder_distance, np.nan)
+        d_h = np.where(np.isfinite(home_distance), home_distance, np.nan)
+        r_i, _ = intruder_reward(d_i - self.ref_intruder, p, self.mode, band)
+        r_h, _ = homing_reward(self.ref_home - d_h, p, self.mode, band)
+        active_i = ok & ((conditions & NEAR_INTRUDER) != 0)
+        active_h = ok & ((conditions & HAVE_PUCK) != 0)
+        return np.where(active_i, r_i, 0.0), np.where(active_h, r_h, 0.0)

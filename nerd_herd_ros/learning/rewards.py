@@ -57,15 +57,18 @@ def impulse_reward(events: np.ndarray, reward: float) -> np.ndarray:
     return np.where(events[:, E_GD], float(reward), 0.0)
 
 
-def intruder_reward(change: np.ndarray, params: ProgressParams, mode: str = "real") -> tuple[np.ndarray, np.ndarray]:
+def intruder_reward(
+    change: np.ndarray, params: ProgressParams, mode: str = "real", band: np.ndarray | float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """R_I from ``change = distance_now - distance_before`` (``(n,)``, nan = unmeasured).
 
     Returns ``(reward, progress)``: progress where the distance grew by more
-    than ``params.min_change``.  Measured non-progress earns ``n``; an
-    unmeasured change earns nothing.
+    than ``band`` (default ``params.min_change``).  Measured non-progress
+    earns ``n``; an unmeasured change earns nothing.
     """
+    band = params.min_change if band is None else band
     measured = np.isfinite(change)
-    progress = measured & (np.where(measured, change, 0.0) > params.min_change)
+    progress = measured & (np.where(measured, change, 0.0) > band)
     reward = np.where(
         progress,
         _value(params.intruder_progress, mode),
@@ -74,16 +77,19 @@ def intruder_reward(change: np.ndarray, params: ProgressParams, mode: str = "rea
     return reward, progress
 
 
-def homing_reward(change: np.ndarray, params: ProgressParams, mode: str = "real") -> tuple[np.ndarray, np.ndarray]:
+def homing_reward(
+    change: np.ndarray, params: ProgressParams, mode: str = "real", band: np.ndarray | float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """R_H from ``change = home_distance_before - home_distance_now`` (``(n,)``, nan = unmeasured).
 
-    Returns ``(reward, progress)``: nearer by more than ``min_change`` earns
-    the positive constant (progress), farther by more than it the negative
-    one, anything else (status quo or unmeasured) 0.
+    Returns ``(reward, progress)``: nearer by more than ``band`` (default
+    ``min_change``) earns the positive constant (progress), farther by more
+    than it the negative one, anything else (status quo or unmeasured) 0.
     """
+    band = params.min_change if band is None else band
     safe = np.where(np.isfinite(change), change, 0.0)
-    nearer = safe > params.min_change
-    farther = safe < -params.min_change
+    nearer = safe > band
+    farther = safe < -band
     reward = np.where(
         nearer, _value(params.homing_nearer, mode), np.where(farther, _value(params.homing_farther, mode), 0.0)
     )
