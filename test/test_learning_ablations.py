@@ -1,5 +1,6 @@
-"""Ablation options of the control algorithm: which condition changes are events, and the final estimator
-evaluation (``home_changes``, ``intruder_changes``, ``final_evaluation``; all off by default)."""
+"""Readings of the control algorithm: which condition changes are events, and the final estimator
+evaluation (``home_changes``, default ``arrival``; ``intruder_changes`` and ``final_evaluation``, ablations
+off by default)."""
 
 from __future__ import annotations
 
@@ -100,7 +101,7 @@ def test_final_evaluation_of_the_partial_period(final: bool, growth: float, expe
 
 
 @pytest.mark.parametrize("strategy", ["q_learning", "heterogeneous", "progress"])
-def test_defaults_equal_every_change_is_an_event(strategy: str) -> None:
+def test_defaults_are_arrival_credit_with_every_other_change_an_event(strategy: str) -> None:
     rng = np.random.default_rng(7)
     n, ticks = 3, 400
     conds = rng.integers(0, 16, size=(ticks, n))
@@ -110,7 +111,7 @@ def test_defaults_equal_every_change_is_an_event(strategy: str) -> None:
     di = rng.uniform(0.2, 1.0, size=(ticks, n))
     dh = rng.uniform(0.0, 3.0, size=(ticks, n))
     tables = []
-    for params in ({}, {"home_changes": "event", "intruder_changes": "event", "final_evaluation": False}):
+    for params in ({}, {"home_changes": "arrival", "intruder_changes": "event", "final_evaluation": False}):
         learner = Learner(n, build(LearnerParams, params), np.random.default_rng(1), strategy=strategy)
         for k in range(ticks):
             learner.observe(0.25 * k, conds[k], events[k], di[k], dh[k])

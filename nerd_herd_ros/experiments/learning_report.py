@@ -634,7 +634,7 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
         out.append("- **No learning signal.** " + ", ".join(
             f"{c['condition']} ({100 * c['no_signal']:.0f} % of the robots, {c['time_s']:.0f} s each)" for c in silent)
             + ": these rows never received any reinforcement, so all four behaviors stay tied and the condition "
-            "counts as wrong. In the learning core every change of a condition predicate is an event that ends the "
+            "counts as wrong. In the learning core a change of a condition predicate is an event that ends the "
             "running behavior with the reinforcement due to *that* condition-behavior pair (thesis section 7.1.2); "
             "a pair like (at home, day, no puck → safe-wandering) is ended by leaving home, before any puck can "
             "reward it, and no estimator covers it.")
@@ -642,7 +642,8 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
         out.append("- **Rare or transient.** " + ", ".join(
             f"{c['condition']} ({c['time_s']:.1f} s per robot)" for c in rare)
             + ": robots are in these conditions for a tick or two (a puck carried at home is dropped at once by "
-            "the reflex), so few behaviors are ever tried there (section 8.5.2: rare conditions stay unlearned).")
+            "the reflex, and with the arrival reading no behavior is selected for that tick), so few behaviors "
+            "or none are ever tried there (section 8.5.2: rare conditions stay unlearned).")
     if wrong:
         text = "; ".join(f"{c['condition']}: Table 8.1 says {c['optimal']}, most robots learned {c['mode']} "
                          f"({100 * c['learned'][c['mode']]:.0f} %)" for c in wrong)
@@ -663,6 +664,18 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
 
 
 def _departures(protocol: Protocol, qp: Any) -> list[str]:
+    from nerd_herd_ros.learning import LearnerParams
+
+    overrides = protocol.options.get("learner") or {}
+    home_changes = overrides.get("home_changes", LearnerParams().home_changes) if isinstance(overrides, dict) \
+        else LearnerParams().home_changes
+    if home_changes == "arrival":
+        arrival = ("A carrying robot's arrival at home is not an event by itself: the drop reflex fires on the next "
+                   "tick, and its reinforcement goes to the pair that carried the puck home (section 8.2: \"as "
+                   "soon as a robot reaches the home region, it drops the puck\"; section 7.2.2's fortuitous "
+                   "reward is credited to the behavior that was carrying). ")
+    else:
+        arrival = f"This run used `home_changes: {home_changes}` (see `nerd_herd_ros/learning/README.md`). "
     return [
         "### Departures from the thesis and choices where it is silent",
         "",
@@ -680,15 +693,18 @@ def _departures(protocol: Protocol, qp: Any) -> list[str]:
         f"ε-greedy with ε = {qp.epsilon:g} and random tie-breaking (`nerd_herd_ros/learning/config.py`).",
         "- The reinforcement magnitudes, estimator period and patience are the learning core's documented defaults "
         "(`nerd_herd_ros/learning/README.md`); this experiment does not tune them.",
-        "- The learning core ends the running behavior on *every* change of a condition predicate (section 7.1.2) "
-        "and credits the pair the behavior was selected in; reinforcement that arrives later (a puck found after "
-        "leaving home, waking up at home after homing there at night) therefore never reaches the pair that led to "
-        "it. The thesis's Table 8.4 shows ordered values in every row, including rows this reading cannot "
-        "reinforce; the thesis does not say how. Two alternatives are options for ablation, off by default and "
-        "not part of this run: `--set 'learner={credit: run}'` delivers an event's reinforcement to every "
-        "condition the running behavior has executed in during the last minute, and "
-        "`--set 'behavior={conditions.intruder_hysteresis: 0.2}'` keeps near-intruder? from toggling while "
-        "another robot hovers at the radius.",
+        "- The learning core ends the running behavior on every change of a condition predicate (section 7.1.2) "
+        "and credits the pair the behavior was selected in. " + arrival + "Reinforcement that arrives later "
+        "(a puck found after leaving home, waking up at home after homing there at night) therefore never "
+        "reaches the pair that led to it. The thesis's Table 8.4 shows ordered values in every row, including "
+        "rows this reading cannot reinforce; the thesis does not say how. Alternatives are options for "
+        "ablation, off by default and not part of this run, measured in `nerd_herd_ros/learning/README.md` "
+        "(none raises the share): `--set 'learner={credit: run}'` delivers an event's reinforcement to every "
+        "condition the running behavior has executed in during the last minute; `learner={home_changes: "
+        "never}` and `learner={intruder_changes: never}` keep a behavior running across at-home? or "
+        "near-intruder? changes; `learner={final_evaluation: true}` lets the estimators score the partial "
+        "period an event cuts short; `--set 'behavior={conditions.intruder_hysteresis: 0.2}'` keeps "
+        "near-intruder? from toggling while another robot hovers at the radius.",
         "- One clock drives night-time: the behavior layer's (set here to the learner's day and night lengths). The "
         "two layers' own defaults differ (behaviors 240 s / 60 s, learner 120 s / 30 s); the learner's clock "
         "parameters are not used when it runs behind the behavior layer.",

@@ -190,13 +190,12 @@ class LearnerParams:
         high=1e6,
     )
     home_changes: str = param(
-        "event",
-        "Ablation of which at-home? changes are events (section 8.4 lists grasp, drop, the clock and the "
-        "estimators). event: every at-home? change ends the running behavior. arrival: a carrying robot "
-        "reaching home is not an event by itself -- the drop reflex that follows it is, so E_gd/E_bd reach the "
-        "pair that carried the puck home (section 8.2: 'as soon as a robot reaches the home region, it drops "
-        "the puck'). never: an at-home? change alone never ends a behavior; its reinforcement goes to the "
-        "condition it was selected in.",
+        "arrival",
+        "Which at-home? changes are events. arrival: a carrying robot reaching home is not an event by "
+        "itself -- the drop reflex that follows it is, so E_gd/E_bd reach the pair that carried the puck home "
+        "(section 8.2: 'as soon as a robot reaches the home region, it drops the puck'; section 7.2.2's "
+        "fortuitous reward). event: every at-home? change ends the running behavior. never (ablation): an "
+        "at-home? change alone never ends a behavior; its reinforcement goes to the condition it was selected in.",
         choices=("event", "arrival", "never"),
     )
     intruder_changes: str = param(

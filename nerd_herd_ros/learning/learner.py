@@ -38,19 +38,19 @@ The control algorithm, per robot:
    ``credit_window`` seconds.  This is a reproducer's reading of "the
    current condition-behavior pair" (section 8.4), which the thesis does not
    define for a behavior that spans several conditions.
-   Which condition changes are events is an ablation (``home_changes``,
-   ``intruder_changes``; default: every change is one).  With
-   ``home_changes="arrival"`` a carrying robot reaching home does not end its
-   behavior: the drop reflex fires on the next tick and its E_gd (or E_bd)
-   is credited to the pair that carried the puck home (section 8.2: "as soon
-   as a robot reaches the home region, it drops the puck"; the fortuitous
-   reward of section 7.2.2 goes to the behavior that was carrying).  With
-   ``"never"`` an at-home? change alone never ends a behavior and the
-   reinforcement that follows goes to the condition the behavior was
-   selected in.  With ``final_evaluation`` the estimators also evaluate the
-   partial period that an event cuts short.  None of these reaches
-   Table 8.3's 2/3 in the learning experiment (see the README's readings
-   table); they are kept as tested options for the ablation.
+   A carrying robot's arrival at home is not an event by itself
+   (``home_changes="arrival"``, the default): the drop reflex fires on the
+   next tick and its E_gd (or E_bd) is credited to the pair that carried the
+   puck home (section 8.2: "as soon as a robot reaches the home region, it
+   drops the puck"; the fortuitous reward of section 7.2.2 goes to the
+   behavior that was carrying).  ``"event"`` makes the arrival an event too
+   (the drop then rewards whatever was selected for that one tick); the
+   ablations ``home_changes="never"`` (no at-home? change alone ends a
+   behavior; reinforcement goes to the condition it was selected in),
+   ``intruder_changes="never"`` and ``final_evaluation`` (the estimators
+   also evaluate the partial period an event cuts short) are off by
+   default: none reaches Table 8.3's 2/3 in the learning experiment (see the
+   README's readings table).
 3. Between events, the progress estimators deliver their reinforcement to
    the running pair every evaluation period without terminating it, until
    their patience runs out ("updated asynchronously by any received learning
