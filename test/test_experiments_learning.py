@@ -180,3 +180,21 @@ def test_learner_and_behavior_hooks_merge_over_the_trial_config() -> None:
     bc = behavior_config(cfg)
     assert bc["conditions"] == {"intruder_radius": DEFAULT_OPTIONS["intruder_radius"], "intruder_hysteresis": 0.2}
     assert "credit" not in learner_config(dict(DEFAULT_OPTIONS, strategy="progress"))
+
+
+@pytest.mark.parametrize(
+    ("learner", "expected"),
+    [
+        ({}, "arrival at home is not an event by itself"),
+        ({"home_changes": "event"}, "This run used `home_changes: event`"),
+        ({"home_changes": "never"}, "This run used `home_changes: never`"),
+    ],
+)
+def test_departures_name_the_arrival_reading_the_trials_ran_with(learner: dict, expected: str) -> None:
+    from nerd_herd_ros.experiments.learning import DEFAULT_OPTIONS
+    from nerd_herd_ros.experiments.learning_report import _departures
+    from nerd_herd_ros.learning import LearnerParams
+
+    protocol = Protocol(trials=1, robots=4, duration=900.0, options={**DEFAULT_OPTIONS, "learner": learner})
+    text = "\n".join(_departures(protocol, LearnerParams().q_learning))
+    assert expected in text

@@ -665,10 +665,12 @@ def _why(strategies: Sequence[str], per: dict[str, list[dict[str, Any]]], summ: 
 
 def _departures(protocol: Protocol, qp: Any) -> list[str]:
     from nerd_herd_ros.learning import LearnerParams
+    from nerd_herd_ros.params import build
 
-    overrides = protocol.options.get("learner") or {}
-    home_changes = overrides.get("home_changes", LearnerParams().home_changes) if isinstance(overrides, dict) \
-        else LearnerParams().home_changes
+    from .learning import learner_config
+
+    # The reading the trials ran with: the protocol's learner overrides merged as the trials merge them.
+    home_changes = build(LearnerParams, learner_config({**protocol.options, "strategy": "progress"})).home_changes
     if home_changes == "arrival":
         arrival = ("A carrying robot's arrival at home is not an event by itself: the drop reflex fires on the next "
                    "tick, and its reinforcement goes to the pair that carried the puck home (section 8.2: \"as "
