@@ -198,6 +198,34 @@ def test_state_predicates() -> None:
     assert not c4.few_groups(np.vstack([xy, [[9.0, 9.0]]]), 0.6)
 
 
+def _groups_by_union_find(xy: np.ndarray, link: float) -> int:
+    """Reference: merge every pair closer than ``link`` (O(n^2) loops)."""
+    parent = list(range(len(xy)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    for i in range(len(xy)):
+        for j in range(i + 1, len(xy)):
+            if math.dist(xy[i], xy[j]) < link:
+                parent[root(i)] = root(j)
+    return len({root(i) for i in range(len(xy))})
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 7, 30])
+def test_group_count_is_the_connected_components_and_serves_both_chapters(n: int) -> None:
+    from nerd_herd_ros.experiments import chapter5_common as c5
+
+    rng = np.random.default_rng(n)
+    for link in (0.3, 0.8, 2.0):
+        xy = rng.uniform(0.0, 4.0, size=(n, 2))
+        poses = np.column_stack([xy, rng.uniform(-3.0, 3.0, n)])  # a pose's heading is ignored
+        expected = _groups_by_union_find(xy, link)
+        assert c4.group_count(xy, link) == c4.group_count(poses, link) == c5.components(xy, link) == expected
+
+
 def test_holm_and_tests() -> None:
     adj = c4.holm([0.01, 0.04, 0.03, math.nan])
     assert adj[0] == pytest.approx(0.03) and adj[2] == pytest.approx(0.06) and adj[1] == pytest.approx(0.06)

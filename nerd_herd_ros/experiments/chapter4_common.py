@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from . import stats
-from .common import column, distances, own_rng, place, plt, select  # noqa: F401 (re-exported)
+from .common import column, distances, group_count, own_rng, place, plt, select  # noqa: F401 (re-exported)
 from .stats import cell_text, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
 
@@ -164,28 +164,6 @@ def few_groups(xy: np.ndarray, delta: float) -> bool:
     state in which Algorithm 4.7 stops every robot.
     """
     return xy.shape[0] < 2 or bool(distances(xy).min(axis=1).max() < delta)
-
-
-def group_count(xy: np.ndarray, link: float) -> int:
-    """Number of groups of robots connected by true distances below ``link``."""
-    n = xy.shape[0]
-    if n == 0:
-        return 0
-    adj = distances(xy) < link
-    seen = np.zeros(n, dtype=bool)
-    groups = 0
-    for s in range(n):
-        if seen[s]:
-            continue
-        groups += 1
-        stack = [s]
-        seen[s] = True
-        while stack:
-            i = stack.pop()
-            nxt = np.flatnonzero(adj[i] & ~seen)
-            seen[nxt] = True
-            stack.extend(nxt.tolist())
-    return groups
 
 
 def single_aggregate(xy: np.ndarray, delta: float) -> bool:

@@ -27,6 +27,7 @@ import numpy as np
 from . import stats
 from .common import column, own_rng, place, plt, select  # noqa: F401 (re-exported)
 from .common import distances as pairwise  # noqa: F401 (re-exported)
+from .common import group_count as components  # noqa: F401 (re-exported)
 from .stats import cell_text as cell  # noqa: F401 (re-exported)
 from .stats import finite, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
 from .stats import summary_dict as summary  # noqa: F401 (re-exported)
@@ -92,16 +93,6 @@ def in_box(xy: np.ndarray, box: Sequence[float]) -> np.ndarray:
     """``(n,)``: the points lie in the rectangle x0, y0, x1, y1 (inclusive)."""
     x0, y0, x1, y1 = box
     return (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
-
-
-def components(xy: np.ndarray, link: float) -> int:
-    """Number of groups of robots connected by true centre distances below ``link``."""
-    from scipy.sparse.csgraph import connected_components
-
-    n = xy.shape[0]
-    if n <= 1:
-        return n
-    return int(connected_components(pairwise(xy) < link, directed=False)[0])
 
 
 def streaks(flags: Sequence[bool], dt: float) -> list[float]:

@@ -43,6 +43,20 @@ def distances(xy: np.ndarray) -> np.ndarray:
     return d
 
 
+def group_count(xy: np.ndarray, link: float) -> int:
+    """Number of groups of robots connected by true centre distances below ``link``.
+
+    The connected components of the graph whose edges join robots closer than
+    ``link`` (a chain of close neighbours is one group).
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    n = np.asarray(xy).shape[0]
+    if n <= 1:
+        return n
+    return int(connected_components(distances(xy) < link, directed=False)[0])
+
+
 def plt() -> Any:
     """matplotlib.pyplot on the non-interactive Agg backend (figures are written to files)."""
     import matplotlib
