@@ -35,9 +35,9 @@ existing file is moved aside (``<name>.corrupt-<UTC time>`` if unusable,
 starts from Table 8.2.  A lock file (``<table_file>.lock``) stops two learners
 from sharing one table file.
 
-The ``clock.*`` parameters are part of :class:`LearnerParams` and declared
-here too, but the circadian clock runs in behavior_node, which reports its
-transitions as the night_time predicate and the woke_up_* / fell_asleep events.
+The circadian clock runs in behavior_node (its ``clock.*`` parameters), which
+reports its transitions as the night_time predicate and the woke_up_* /
+fell_asleep events; the learner keeps no clock of its own.
 
 Malformed input (a conditions message of the wrong size, label or values, an
 unknown event name, NaN or negative distances) is dropped, counted in

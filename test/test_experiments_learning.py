@@ -176,8 +176,9 @@ def test_learner_and_behavior_hooks_merge_over_the_trial_config() -> None:
                behavior={"conditions.intruder_hysteresis": 0.2})
     lc = learner_config(cfg)
     assert lc["strategy"] == "progress" and lc["credit"] == "run" and lc["progress"]["period"] == 2.0
-    assert lc["clock"]["day_length"] == DEFAULT_OPTIONS["day"]
+    assert "clock" not in lc  # one clock, in the behavior layer
     bc = behavior_config(cfg)
+    assert bc["clock"] == {"day_length": DEFAULT_OPTIONS["day"], "night_length": DEFAULT_OPTIONS["night"]}
     assert bc["conditions"] == {"intruder_radius": DEFAULT_OPTIONS["intruder_radius"], "intruder_hysteresis": 0.2}
     assert "credit" not in learner_config(dict(DEFAULT_OPTIONS, strategy="progress"))
 

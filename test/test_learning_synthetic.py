@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nerd_herd_ros.behaviors.clock import CircadianClock
+from nerd_herd_ros.behaviors.params import ClockParams
 from nerd_herd_ros.learning import (
-    ClockParams,
-    DayNightClock,
     Learner,
     LearnerParams,
     condition_index,
@@ -37,10 +37,11 @@ class ToyForaging:
         self.home = rng.uniform(0.0, FAR, n)
         self.puck = np.zeros(n, dtype=bool)
         self.intruder = np.full(n, np.inf)
-        self.clock = DayNightClock(n, ClockParams(day_length=60.0, night_length=20.0))
+        self.clock = CircadianClock(n, ClockParams(day_length=60.0, night_length=20.0), rng)
         self.t = 0.0
         self.events = np.zeros((n, 6), dtype=bool)
-        self.night, _, _ = self.clock.step(self.t)
+        self.clock.update(self.t)
+        self.night = self.clock.night
 
     def sense(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         at_home = self.home < HOME_RADIUS
@@ -77,8 +78,8 @@ class ToyForaging:
         self.puck = (self.puck | grasped) & ~lost & ~dropped_home
 
         self.t += dt
-        night, woke, slept = self.clock.step(self.t)
-        self.night = night
+        self.clock.update(self.t)
+        self.night, woke, slept = self.clock.night, self.clock.woke_up, self.clock.fell_asleep
         self.events = make_events(grasped, lost | dropped_home, woke, slept, now_home)
 
 

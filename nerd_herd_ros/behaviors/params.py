@@ -106,9 +106,12 @@ class PositionParams:
 class ClockParams:
     """The internal circadian clock of section 8.2 (day-time, and shorter night-time)."""
 
-    day_length: float = param(240.0, "Length of day-time, s (thesis: longer than night; magnitude ours).",
-                              low=0.0, high=1e7)
-    night_length: float = param(60.0, "Length of night-time, s.", low=0.0, high=1e7)
+    day_length: float = param(
+        120.0, "Length of day-time, s (thesis: longer than night; magnitude ours, as in the learning experiment).",
+        low=0.0, high=1e7,
+    )
+    night_length: float = param(30.0, "Length of night-time, s (shorter than the day; 0: no night).", low=0.0,
+                                high=1e7)
     start_phase: float = param(0.0, "Seconds into the day-night cycle at which the clock starts.", low=0.0, high=1e7)
     phase_spread: float = param(
         0.0, "Each robot's clock is offset by a uniform draw from [0, spread) seconds (0: all in phase).",
@@ -475,6 +478,11 @@ class BehaviorParams:
             raise ConfigError(f"{prefix}avoid.random_turn_min: must not exceed avoid.random_turn_max")
         if self.clock.day_length + self.clock.night_length <= 0:
             raise ConfigError(f"{prefix}clock.day_length: day_length + night_length must be > 0")
+        if 0 < self.clock.day_length <= self.clock.night_length:
+            raise ConfigError(
+                f"{prefix}clock.night_length: the thesis's nights are shorter than its days, got night "
+                f"{self.clock.night_length} s >= day {self.clock.day_length} s"
+            )
         if self.disperse.delta <= self.avoid.delta_avoid:
             raise ConfigError(
                 f"{prefix}disperse.delta: δ_disperse must exceed avoid.delta_avoid (section 4.3), got "

@@ -20,8 +20,9 @@ One trial
 
     The learner sees only what the behavior layer reports (the robots'
     own condition estimates, events and distance estimates), as on the real
-    robots.  The behavior layer's home region and day/night clock are set from
-    the same numbers as the world's home and the learner's clock.
+    robots.  The behavior layer's home region is the world's; its day/night
+    clock (the only one: the learner sees night-time? and the clock's events)
+    runs ``day`` / ``night`` seconds.
 
 Measures
     * percent of the correct policy (section 8.5): the share of the 16
@@ -71,7 +72,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "pucks": 24,  # pucks in the pile
     "pile_radius": 0.3,  # m, the pile's centre is `home` away from the far corner
     "start": "either",  # home, random or either (per trial, drawn from the seed; Figure 8-6)
-    "day": 120.0,  # day-time, s (the learner's default clock)
+    "day": 120.0,  # day-time, s (the behavior layer's default clock)
     "night": 30.0,  # night-time, s
     "rate": 10.0,  # control and sensor rate, Hz
     "intruder_radius": 0.9,  # near-intruder?: another robot within this, m (behavior default)
@@ -124,7 +125,7 @@ def behavior_config(config: dict[str, Any]) -> dict[str, Any]:
 
 
 def learner_config(config: dict[str, Any]) -> dict[str, Any]:
-    """The LearnerParams mapping of one trial: its strategy and the experiment's clock.
+    """The LearnerParams mapping of one trial: its strategy.
 
     ``config["learner"]``, if present, is a (nested or dotted) LearnerParams
     mapping merged on top, e.g. ``{"credit": "pair"}`` for the ablation of
@@ -132,10 +133,7 @@ def learner_config(config: dict[str, Any]) -> dict[str, Any]:
     """
     from nerd_herd_ros.params import merge_overrides
 
-    out = {
-        "strategy": str(config["strategy"]),
-        "clock": {"day_length": float(config["day"]), "night_length": float(config["night"])},
-    }
+    out = {"strategy": str(config["strategy"])}
     extra = config.get("learner")
     return merge_overrides(out, extra) if extra else out
 

@@ -12,7 +12,6 @@ The pieces, by module:
 * :mod:`.learner` -- :class:`Learner`, the section 8.4 control algorithm.
 * :mod:`.policy` -- Table 8.1 and the percent of the correct policy.
 * :mod:`.persistence` -- atomic save / checked load of one robot's table.
-* :mod:`.clock` -- the internal day/night clock.
 
 Typical use (the behavior layer, every tick)::
 
@@ -22,10 +21,8 @@ Typical use (the behavior layer, every tick)::
     behavior = learner.observe(t, c, ev, intruder_distance, home_distance)
 """
 
-from .clock import DayNightClock
 from .config import (
     STRATEGIES,
-    ClockParams,
     EventRewardParams,
     LearnerParams,
     ProgressParams,
@@ -67,9 +64,7 @@ __all__ = [
     "OPTIMAL_POLICY",
     "STRATEGIES",
     "TABLE_8_1",
-    "ClockParams",
     "CorruptLearnerFile",
-    "DayNightClock",
     "EventRewardParams",
     "IncompatibleLearnerFile",
     "Learner",

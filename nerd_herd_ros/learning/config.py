@@ -137,18 +137,6 @@ class QLearningParams:
 
 
 @dataclass
-class ClockParams:
-    """The internal circadian clock (section 8.2): day-time and shorter night-time."""
-
-    day_length: float = param(120.0, "Length of day-time, seconds.", low=1.0, high=1e6)
-    night_length: float = param(30.0, "Length of night-time, seconds (shorter than the day).", low=1.0, high=1e6)
-
-    def validate(self, prefix: str) -> None:
-        if self.night_length >= self.day_length:
-            raise ConfigError(f"{prefix}night_length: the thesis's nights are shorter than its days")
-
-
-@dataclass
 class LearnerParams:
     """Everything that configures :class:`nerd_herd_ros.learning.Learner`."""
 
@@ -214,7 +202,6 @@ class LearnerParams:
     events: EventRewardParams = field(default_factory=EventRewardParams)
     progress: ProgressParams = field(default_factory=ProgressParams)
     q_learning: QLearningParams = field(default_factory=QLearningParams)
-    clock: ClockParams = field(default_factory=ClockParams)
 
     @property
     def initial_value(self) -> float:
@@ -230,4 +217,3 @@ class LearnerParams:
         self.events.validate(prefix + "events.")
         self.progress.validate(prefix + "progress.")
         self.q_learning.validate(prefix + "q_learning.")
-        self.clock.validate(prefix + "clock.")
