@@ -199,3 +199,26 @@ def test_departures_name_the_arrival_reading_the_trials_ran_with(learner: dict, 
     protocol = Protocol(trials=1, robots=4, duration=900.0, options={**DEFAULT_OPTIONS, "learner": learner})
     text = "\n".join(_departures(protocol, LearnerParams().q_learning))
     assert expected in text
+
+
+def test_world_overrides_reach_the_trial_and_robustness_adds_its_noise(monkeypatch: pytest.MonkeyPatch) -> None:
+    from nerd_herd_ros.experiments import learning
+    from nerd_herd_ros.experiments.robustness import run_learning_trial
+
+    built: list[dict] = []
+    original = learning.world_config
+
+    def spy(config: dict, start: str) -> dict:
+        built.append(original(config, start))
+        return built[-1]
+
+    monkeypatch.setattr(learning, "world_config", spy)
+    cfg = dict(learning.DEFAULT_OPTIONS, robots=2, duration=1.0, strategy="progress", sample=1.0,
+               world={"sensors.ir_noise": 0.02, "radio": {"heading_noise": 0.3}})
+    run_learning_trial({**cfg, "radio_loss": 0.75, "position_noise": 0.2}, 0)
+    learning.LearningExperiment().trial(cfg, 0)
+    robust, plain = built
+    assert robust["radio"] == {"loss": 0.75, "position_noise": 0.2, "heading_noise": 0.3}
+    assert plain["radio"] == {"heading_noise": 0.3}
+    assert robust["sensors"]["ir_noise"] == plain["sensors"]["ir_noise"] == 0.02
+    assert robust["arena"] == plain["arena"] and robust["arena"]["width"] == learning.DEFAULT_OPTIONS["arena"]

@@ -80,6 +80,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "sample": 1.0,  # seconds between table samples for the per-condition analysis
     "learner": {},  # LearnerParams overrides, e.g. --set 'learner={credit: run}' (ablations)
     "behavior": {},  # BehaviorParams overrides, e.g. --set 'behavior={conditions.intruder_hysteresis: 0.2}'
+    "world": {},  # SimConfig overrides, e.g. --set 'world={radio.position_noise: 0.0}' (diagnostics, robustness)
 }
 
 

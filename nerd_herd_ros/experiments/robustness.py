@@ -118,16 +118,8 @@ def run_learning_trial(config: dict[str, Any], seed: int) -> dict[str, Any]:
     """The learning experiment's own trial with the robustness keys of ``config`` applied to its world."""
     from . import learning
 
-    base = learning.world_config
-
-    def world_config(cfg: dict[str, Any], start: str) -> dict[str, Any]:
-        return c5.merge(base(cfg, start), c5.noise_overrides(cfg))
-
-    learning.world_config = world_config  # the learning module has no hook for world overrides
-    try:
-        return learning.LearningExperiment().trial(dict(config), seed)
-    finally:
-        learning.world_config = base
+    world = c5.merge(config.get("world") or {}, c5.noise_overrides(config))
+    return learning.LearningExperiment().trial({**config, "world": world}, seed)
 
 
 def _flock_config(config: dict[str, Any]) -> dict[str, Any]:
