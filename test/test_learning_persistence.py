@@ -128,6 +128,12 @@ def nan_in_table() -> bytes:
     return json.dumps(doc).encode()  # json writes NaN, which no checksum can cover
 
 
+def overflowing_number() -> bytes:
+    doc = good_doc()
+    doc["payload"]["table"][0][0] = 12345.678
+    return json.dumps(doc).encode().replace(b"12345.678", b"5e999")  # json reads it as inf
+
+
 def set_path(*keys: Any, value: Any) -> Callable[[dict[str, Any]], None]:
     def change(doc: dict[str, Any]) -> None:
         node = doc
@@ -172,6 +178,12 @@ BAD_FILES: list[tuple[str, Callable[[], bytes], type[LearnerFileError], str]] = 
     ("text", lambda: forged(set_path("payload", "table", 2, 1, value="50")), CorruptLearnerFile, "expected a number"),
     ("negative", lambda: forged(set_path("payload", "visits", 0, value=-3)), CorruptLearnerFile, "negative"),
     ("float count", lambda: forged(set_path("payload", "selections", 0, 0, value=1.5)), CorruptLearnerFile, "integer"),
+    # numbers json parses but a float or an int64 cannot hold, and nesting too deep to parse
+    ("overflowing number", lambda: overflowing_number(), CorruptLearnerFile, "not a valid learner file"),
+    ("huge count", lambda: forged(set_path("payload", "visits", 0, value=10**30)), CorruptLearnerFile,
+     "not a valid learner file"),
+    ("deep nesting", lambda: b'{"format": "x", "payload": ' + b"[" * 100_000 + b"]" * 100_000 + b"}",
+     CorruptLearnerFile, "not a valid learner file"),
     (
         "out of range",
         lambda: forged(set_path("payload", "table", 0, 0, value=250.0)),

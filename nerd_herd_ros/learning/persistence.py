@@ -127,8 +127,23 @@ def _numbers(path: Path, name: str, value: Any, shape: tuple[int, ...], integer:
 
 
 def decode(data: bytes, path: str | os.PathLike[str] = "<memory>", strategy: str | None = None) -> RobotSnapshot:
-    """Parse and check file contents; ``strategy`` is the one the caller expects."""
+    """Parse and check file contents; ``strategy`` is the one the caller expects.
+
+    Every problem with the contents is a :class:`LearnerFileError`: a number
+    too large for a float (``5e999`` parses as infinity) or a count too large
+    for an integer, or JSON nested too deeply to parse, is a corrupt file, not
+    a crash of the caller.
+    """
     p = Path(path)
+    try:
+        return _decode(data, p, strategy)
+    except LearnerFileError:
+        raise
+    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
+        raise CorruptLearnerFile(p, f"not a valid learner file ({type(exc).__name__}: {exc})") from exc
+
+
+def _decode(data: bytes, p: Path, strategy: str | None) -> RobotSnapshot:
     try:
         doc = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
     except (UnicodeDecodeError, ValueError) as exc:
