@@ -62,6 +62,9 @@ def switches_from_msg(msg: UInt8MultiArray) -> np.ndarray:
         raise ValueError(f"switches message must have {len(SWITCH_LABELS)} elements, got {data.shape[0]}")
     if msg.layout.dim and msg.layout.dim[0].label != SWITCH_LAYOUT_LABEL:
         raise ValueError(f"switches layout label {msg.layout.dim[0].label!r} does not match {SWITCH_LAYOUT_LABEL!r}")
+    if data.max(initial=0) > 1:
+        bad = int(np.flatnonzero(data > 1)[0])
+        raise ValueError(f"switches element {bad} ({SWITCH_LABELS[bad]}) is {int(data[bad])}: each must be 0 or 1")
     return data.astype(bool)
 
 
