@@ -16,6 +16,7 @@ timer at ``real_time_factor``.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from functools import partial
@@ -88,6 +89,7 @@ class SimNode(Node):
         self._n_live_at_tick = 0  # robots live (see _live) when the current tick's sensor data went out
         self.ever_heard = np.zeros(self.n, dtype=bool)
         self.rejected_packets = 0
+        self.rejected_commands = 0  # cmd_vel messages with a non-finite speed or turn rate
         self.rejected_commands = 0
         self.lockstep_timeouts = 0
         self.done = False
@@ -132,6 +134,12 @@ class SimNode(Node):
     # -- commands -----------------------------------------------------------------------------------
     def _on_cmd(self, i: int, msg: TwistStamped) -> None:
         v, w = msg.twist.linear.x, msg.twist.angular.z
+        if not (math.isfinite(v) and math.isfinite(w)):  # counted once per message, and the robot stops
+            self.rejected_commands += 1
+            self.get_logger().warning(
+                f"robot_{i}: cmd_vel ({v}, {w}) is not finite: stopped until the next valid command; "
+                f"{self.rejected_commands} rejected so far", throttle_duration_sec=5.0)
+            v = w = 0.0
         self.cmd.v[i] = v
         self.cmd.w[i] = w
         self.watchdog.feed(i, self.sim.t)
@@ -214,10 +222,11 @@ class SimNode(Node):
 
     def _report_rejections(self) -> None:
         st = self.sim.command_stats
-        now = (st.non_finite, st.clamped)
+        now = (st.non_finite, st.clamped)  # the node drops non-finite cmd_vel itself (_on_cmd); a tick's clamps
         if now != self._last_stats:
             self.get_logger().warning(
-                f"commands: {st.non_finite} non-finite dropped, {st.clamped} clamped to the limits so far",
+                f"commands: {self.rejected_commands + st.non_finite} non-finite dropped, {st.clamped} ticks' "
+                f"commands clamped to the limits so far",
                 throttle_duration_sec=5.0)
             self._last_stats = now
 
@@ -284,7 +293,7 @@ class SimNode(Node):
             "robot_collisions": str(gt.robot_collisions),
             "wall_contacts": str(gt.wall_contacts),
             "fallen": str(int(gt.fallen.sum())),
-            "commands_non_finite": str(st.non_finite),
+            "commands_non_finite": str(self.rejected_commands + st.non_finite),
             "commands_clamped": str(st.clamped),
             "radio_tx_rejected": str(self.rejected_packets),
             "radio_copies_sent": str(med.sent),
@@ -309,7 +318,7 @@ class SimNode(Node):
         gt = self.sim.ground_truth()
         return (f"sim_node: {gt.t:.1f} s simulated, {int(gt.delivered.sum())} pucks delivered, "
                 f"{gt.robot_collisions} robot collisions, {self.lockstep_timeouts} lockstep timeouts, "
-                f"{self.sim.command_stats.non_finite} non-finite commands dropped, "
+                f"{self.rejected_commands + self.sim.command_stats.non_finite} non-finite commands dropped, "
                 f"{self.rejected_packets} radio packets rejected")
 
 

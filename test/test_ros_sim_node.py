@@ -149,12 +149,27 @@ def test_bad_commands_are_dropped_and_counted(ros, executor) -> None:
     probe.tx_pub.publish(garbage)
     probe.v = 10.0  # far above the speed limit: clamped
     _spin_until(executor, lambda: probe.clock >= 2.0, 30.0)
-    assert sim.sim.command_stats.non_finite > 0
+    assert 0 < sim.rejected_commands <= probe.counts["ir0"]  # at most one per command sent
+    assert sim.sim.command_stats.non_finite == 0  # the node never hands a nan to the simulator
     assert sim.sim.command_stats.clamped > 0
     assert sim.rejected_packets == 1
     assert probe.clock >= 2.0  # still running
     speed = np.linalg.norm(sim.sim.ground_truth().velocities[0, :2])
     assert speed <= sim.cfg.robots.max_speed * 1.5
+
+    # one bad message is one rejection, however many ticks pass before the next command
+    from rclpy.time import Time
+
+    from nerd_herd_ros.ros.convert import twist_stamped
+
+    probe.send = False
+    _spin_until(executor, lambda: False, 0.3)  # let commands in flight arrive
+    before = sim.rejected_commands
+    probe.cmd_pubs[0].publish(twist_stamped(Time(seconds=probe.clock).to_msg(), "base_link", math.inf, 0.0))
+    t0 = probe.clock
+    _spin_until(executor, lambda: probe.clock >= t0 + 1.0, 30.0)
+    assert sim.rejected_commands == before + 1
+    assert sim.cmd.v[0] == 0.0  # stopped
 
 
 def test_watchdog_stops_and_resumes(ros, executor) -> None:
