@@ -90,7 +90,6 @@ class SimNode(Node):
         self.ever_heard = np.zeros(self.n, dtype=bool)
         self.rejected_packets = 0
         self.rejected_commands = 0  # cmd_vel messages with a non-finite speed or turn rate
-        self.rejected_commands = 0
         self.lockstep_timeouts = 0
         self.done = False
         #: Completed (with the simulated time) when ``duration`` is reached, for spin_until_future_complete.
