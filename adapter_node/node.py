@@ -261,21 +261,7 @@ class AdapterNode(Node):
             f"{source}; base_cmd_vel as {'TwistStamped' if self.stamped else 'Twist'}")
 
     def _declare(self, name: str, default: Any, description: str, low: float | None, high: float | None) -> Any:
-        try:
-            value = declare_value(self, name, default, description, low=low, high=high)
-        except Exception as exc:  # rclpy raises several exception types for bad overrides
-            raise ConfigError(f"{name}: {exc}") from exc
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{name}: expected true or false, got {value!r}")
-        elif isinstance(default, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-            if (low is not None and value < low) or (high is not None and value > high):
-                raise ConfigError(f"{name}: {value!r} is outside the allowed range [{low}, {high}]")
-        elif isinstance(default, str) and not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
-        return value
+        return declare_value(self, name, default, description, low=low, high=high)
 
     # -- laser -> ir + switches -----------------------------------------------------------------------
     def _on_scan(self, msg: LaserScan) -> None:

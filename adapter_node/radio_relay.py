@@ -32,7 +32,6 @@ from rclpy.utilities import remove_ros_args
 from std_msgs.msg import UInt8MultiArray
 
 from nerd_herd_ros import topics
-from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value
@@ -51,10 +50,7 @@ class RadioRelay(Node):
         super().__init__("radio_relay", **kwargs)
         values = {}
         for name, (default, description, low, high) in PARAMETERS.items():
-            try:
-                values[name] = declare_value(self, name, default, description, low=low, high=high)
-            except Exception as exc:  # rclpy raises several exception types for bad overrides
-                raise ConfigError(f"{name}: {exc}") from exc
+            values[name] = declare_value(self, name, default, description, low=low, high=high)
         self.n = int(values["robots"])
         self.range = float(values["range"])
         self.xy = np.full((self.n, 2), np.nan)

@@ -65,25 +65,24 @@ class BehaviorNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("behavior_node", **kwargs)  # type: ignore[arg-type]
         declare(self, BehaviorParams)
-        self.task = declare_value(self, "task", "safe_wander", f"The compound behavior to run: {', '.join(TASKS)}.")
-        if self.task not in TASKS:
-            raise ConfigError(f"task: {self.task!r} is not one of {', '.join(TASKS)}")
-        rid = int(declare_value(self, "robot_id", -1, "Radio id of this robot; -1: from the namespace robot_<i>.",
-                                low=-1, high=65535))
+        self.task = declare_value(self, "task", "safe_wander", f"The compound behavior to run: {', '.join(TASKS)}.",
+                                  choices=tuple(TASKS))
+        rid = declare_value(self, "robot_id", -1, "Radio id of this robot; -1: from the namespace robot_<i>.",
+                            low=-1, high=65535)
         if rid < 0:
             found = robot_id_from_namespace(self.get_namespace())
             if found is None:
                 raise ConfigError(f"robot_id: not set and namespace {self.get_namespace()!r} is not robot_<i>")
             rid = found
         self.robot_id = rid
-        seed = int(declare_value(self, "seed", 0, "Seed of the run (this robot's streams derive from it).",
-                                 low=0, high=2**62))
-        self.sensor_timeout = float(declare_value(
+        seed = declare_value(self, "seed", 0, "Seed of the run (this robot's streams derive from it).",
+                             low=0, high=2**62)
+        self.sensor_timeout: float = declare_value(
             self, "sensor_timeout", 0.5, "Stop the robot when ir/switches are older than this, sim seconds.",
-            low=0.01, high=60.0))
-        self.progress_period = float(declare_value(
+            low=0.01, high=60.0)
+        self.progress_period: float = declare_value(
             self, "progress_period", 0.5, "Period of the progress message for the learner, sim seconds.",
-            low=0.05, high=60.0))
+            low=0.05, high=60.0)
         self.params = read(self, BehaviorParams)
         try:
             self.ctrl = make_controller(self.task, 1, [rid], self.params, rngmod.robot_stream(seed, "controllers", rid))

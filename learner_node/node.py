@@ -137,32 +137,6 @@ def set_aside(path: Path, tag: str) -> Path:
     return target
 
 
-def _check_value(name: str, value: Any, default: Any, low: float | None, high: float | None) -> Any:
-    kind = type(default)
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true or false, got {value!r}")
-        return value
-    if kind is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
-    if kind is int:
-        if isinstance(value, float):
-            if not value.is_integer():
-                raise ConfigError(f"{name}: expected an integer, got {value!r}")
-            value = int(value)
-    else:
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise ConfigError(f"{name}: {value!r} is outside the allowed range [{low}, {high}]")
-    return value
-
-
 def _due(now: float, last: float | None, period: float) -> bool:
     """A periodic action is due (also when the clock went backwards since ``last``)."""
     return last is None or now - last >= period - 1e-9 or now < last
@@ -188,11 +162,7 @@ class LearnerNode(Node):
     def _param(self, name: str, default: Any | None = None) -> Any:
         spec_default, description, low, high = NODE_PARAMETERS[name]
         default = spec_default if default is None else default
-        try:
-            value = declare_value(self, name, default, description, low=low, high=high)
-        except Exception as exc:  # rclpy raises several exception types for bad overrides
-            raise ConfigError(f"{name}: {exc}") from exc
-        return _check_value(name, value, default, low, high)
+        return declare_value(self, name, default, description, low=low, high=high)
 
     def _setup(self) -> None:
         self._read_clock = seconds_reader(self.get_clock())

@@ -36,7 +36,7 @@ from visualization_msgs.msg import MarkerArray
 
 from nerd_herd_ros import topics
 from nerd_herd_ros.contract import Command, Observation
-from nerd_herd_ros.params import ConfigError, leaf_specs
+from nerd_herd_ros.params import leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert, markers
 from nerd_herd_ros.ros.params import declare, declare_value, read
@@ -59,22 +59,21 @@ class SimNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("sim_node", **kwargs)  # type: ignore[arg-type]
         declare(self, SimConfig)
-        self.mode = declare_value(self, "mode", "lockstep", "lockstep: wait for every robot's command each tick; "
-                                  "free: step on a wall-clock timer at real_time_factor.")
-        if self.mode not in ("lockstep", "free"):
-            raise ConfigError(f"mode: {self.mode!r} is not one of lockstep, free")
-        self.rtf = float(declare_value(self, "real_time_factor", 1.0, "free mode: simulated seconds per wall second.",
-                                       low=0.01, high=10000.0))
-        self.lockstep_timeout = float(declare_value(
+        self.mode: str = declare_value(self, "mode", "lockstep", "lockstep: wait for every robot's command each "
+                                       "tick; free: step on a wall-clock timer at real_time_factor.",
+                                       choices=("lockstep", "free"))
+        self.rtf: float = declare_value(self, "real_time_factor", 1.0, "free mode: simulated seconds per wall second.",
+                                        low=0.01, high=10000.0)
+        self.lockstep_timeout: float = declare_value(
             self, "lockstep_timeout", 0.5, "lockstep: longest wall-clock wait for the robots' commands, seconds.",
-            low=0.001, high=60.0))
-        self.startup_timeout = float(declare_value(
+            low=0.001, high=60.0)
+        self.startup_timeout: float = declare_value(
             self, "startup_timeout", 30.0, "lockstep: longest wall-clock wait for every robot's first command.",
-            low=0.0, high=3600.0))
-        self.duration = float(declare_value(self, "duration", 0.0, "Simulated seconds to run, 0 = until stopped.",
-                                            low=0.0, high=1e9))
-        self.gt_rate = float(declare_value(self, "ground_truth_rate", 2.0,
-                                           "Rate of ground truth and marker messages, Hz.", low=0.01, high=100.0))
+            low=0.0, high=3600.0)
+        self.duration: float = declare_value(self, "duration", 0.0, "Simulated seconds to run, 0 = until stopped.",
+                                             low=0.0, high=1e9)
+        self.gt_rate: float = declare_value(self, "ground_truth_rate", 2.0,
+                                            "Rate of ground truth and marker messages, Hz.", low=0.01, high=100.0)
         self.cfg = read(self, SimConfig)
         self.sim = Simulator(self.cfg)
         obs = self.sim.reset(self.cfg.seed)  # fails on an unplaceable world before any topic is created

@@ -4,11 +4,17 @@ Each leaf field becomes one parameter (dotted name, e.g. ``robots.count``) with
 the field's default and a ``ParameterDescriptor`` carrying its description and
 range.  Parameters are declared with dynamic typing so a params file may write
 ``width: 5`` for a float; the values are then validated by
-:func:`nerd_herd_ros.params.build`, whose errors name the field.
+:func:`nerd_herd_ros.params.build`, whose errors name the field.  Node-level
+parameters (:func:`declare_value`) are checked by :func:`check_value`.
+
+Every parameter is declared read-only: the nodes read their parameters once,
+at start-up, so a later ``ros2 param set`` is refused (with the reason)
+instead of reported as a success that changes nothing.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -25,7 +31,7 @@ def descriptor(spec: LeafSpec) -> ParameterDescriptor:
     text = spec.description
     if spec.choices:
         text += f" One of: {', '.join(spec.choices)}."
-    d = ParameterDescriptor(description=text, dynamic_typing=True)
+    d = ParameterDescriptor(description=text, dynamic_typing=True, read_only=True)
     if spec.kind is float and spec.low is not None and spec.high is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
     elif spec.kind is int and spec.low is not None and spec.high is not None:
@@ -58,8 +64,53 @@ def read(node: Node, cls: type[T], prefix: str = "") -> T:
     return build(cls, unflatten(flat))
 
 
+def check_value(name: str, value: Any, default: Any, low: float | None = None, high: float | None = None,
+                choices: tuple[str, ...] | None = None) -> Any:
+    """``value`` checked against the type of ``default``, the range and the choices; raises ConfigError.
+
+    An integer may stand for a float (a params file's ``rate: 5``), a float
+    with an integral value for an integer; a bool never stands for a number.
+    Range checks apply whatever the type rclpy stored (it checks a float
+    parameter's range only when the value is a float).
+    """
+    kind = type(default)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name}: expected true or false, got {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name}: expected a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise ConfigError(f"{name}: {value!r} is not one of {', '.join(choices)}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{name}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
+    if kind is int:
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ConfigError(f"{name}: expected an integer, got {value!r}")
+            value = int(value)
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ConfigError(f"{name}: {value!r} is outside the allowed range [{low}, {high}]")
+    return value
+
+
 def declare_value(node: Node, name: str, default: Any, description: str, *,
-                  low: float | None = None, high: float | None = None) -> Any:
-    """Declare one node-level parameter with a descriptor and return its value."""
-    spec = LeafSpec(name, type(default), default, description, low, high, None)
-    return node.declare_parameter(name, default, descriptor(spec)).value
+                  low: float | None = None, high: float | None = None,
+                  choices: tuple[str, ...] | None = None) -> Any:
+    """Declare one node-level parameter (read-only, with a descriptor) and return its checked value.
+
+    Raises ConfigError naming the parameter for a value of the wrong type, out
+    of range or not among ``choices``.
+    """
+    spec = LeafSpec(name, type(default), default, description, low, high, choices)
+    try:
+        value = node.declare_parameter(name, default, descriptor(spec)).value
+    except Exception as exc:  # rclpy raises several exception types for bad overrides
+        raise ConfigError(f"{name}: {exc}") from exc
+    return check_value(name, value, default, low, high, choices)

@@ -1,0 +1,79 @@
+"""Node-level parameters of every node: a wrong type, range or choice is a ConfigError naming it, and a
+parameter changed after start-up is refused (the nodes read their parameters once)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from nerd_herd_ros.params import ConfigError
+
+
+def _node(ros, kind: str, overrides: dict[str, Any]):
+    from rclpy.parameter import Parameter
+
+    params = [Parameter(k, value=v) for k, v in overrides.items()]
+    if kind == "sim":
+        from sim_node.node import SimNode
+
+        return SimNode(parameter_overrides=params)
+    if kind == "behavior":
+        from behavior_node.node import BehaviorNode
+
+        return BehaviorNode(parameter_overrides=[Parameter("robot_id", value=0), *params])
+    from learner_node.node import LearnerNode
+
+    return LearnerNode(parameter_overrides=[Parameter("table_file", value=""), *params])
+
+
+BAD = [
+    ("sim", "real_time_factor", 0, r"real_time_factor: 0\.0 is outside"),  # an int skips rclpy's float range
+    ("sim", "ground_truth_rate", 0, "ground_truth_rate"),
+    ("sim", "duration", -1, "duration"),
+    ("sim", "startup_timeout", -5.0, "startup_timeout"),
+    ("sim", "lockstep_timeout", 0, "lockstep_timeout"),
+    ("sim", "real_time_factor", "fast", "real_time_factor: expected float"),
+    ("sim", "mode", "sideways", "mode: 'sideways' is not one of lockstep, free"),
+    ("behavior", "robot_id", 1.7, "robot_id: expected an integer"),
+    ("behavior", "robot_id", "abc", "robot_id: expected int"),
+    ("behavior", "robot_id", -5, "robot_id"),
+    ("behavior", "sensor_timeout", 0, "sensor_timeout: 0.0 is outside"),
+    ("behavior", "progress_period", True, "progress_period: expected float"),
+    ("behavior", "task", "no_such_task", "task: 'no_such_task' is not one of"),
+    ("learner", "control_rate", "fast", "control_rate"),
+    ("learner", "save_period", -1.0, "save_period"),
+]
+
+
+@pytest.mark.parametrize(("kind", "name", "value", "message"), BAD, ids=[f"{b[0]}-{b[1]}-{b[2]!r}" for b in BAD])
+def test_bad_node_parameters_name_the_parameter(ros, kind: str, name: str, value: Any, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        _node(ros, kind, {name: value})
+
+
+@pytest.mark.parametrize(
+    ("kind", "name", "value"),
+    [("sim", "real_time_factor", 3.0), ("sim", "arena.width", 9.0), ("behavior", "task", "forage"),
+     ("behavior", "wander.speed", 0.05), ("learner", "control_rate", 2.0), ("learner", "strategy", "q_learning")],
+)
+def test_parameters_are_read_only_after_start_up(ros, kind: str, name: str, value: Any) -> None:
+    from rclpy.parameter import Parameter
+
+    node = _node(ros, kind, {})
+    try:
+        before = node.get_parameter(name).value
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful and "read-only" in result.reason
+        assert node.get_parameter(name).value == before
+    finally:
+        node.destroy_node()
+
+
+def test_an_integer_may_stand_for_a_float_and_an_integral_float_for_an_integer(ros) -> None:
+    node = _node(ros, "behavior", {"sensor_timeout": 2, "seed": 4.0})
+    try:
+        assert node.sensor_timeout == 2.0 and isinstance(node.sensor_timeout, float)
+        assert node.get_parameter("seed").value == 4.0  # stored as given, used as the integer 4
+    finally:
+        node.destroy_node()
