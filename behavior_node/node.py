@@ -50,6 +50,8 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 _NS_ID = re.compile(r"robot_(\d+)$")
+#: Sensor stamps this far (s) behind the last tick are a clock jump, not a re-sent or late message.
+CLOCK_JUMP = 1.0
 
 #: The learner's predicates, from the controller's condition names.
 _LEARNING_PREDICATES = ("near-intruder?", "have-puck?", "at-home?", "night-time?")
@@ -84,10 +86,13 @@ class BehaviorNode(Node):
             self, "progress_period", 0.5, "Period of the progress message for the learner, sim seconds.",
             low=0.05, high=60.0)
         self.params = read(self, BehaviorParams)
+        self._rng = rngmod.robot_stream(seed, "controllers", rid)
         try:
-            self.ctrl = make_controller(self.task, 1, [rid], self.params, rngmod.robot_stream(seed, "controllers", rid))
+            self.ctrl = make_controller(self.task, 1, [rid], self.params, self._rng)
         except ValueError as exc:
             raise ConfigError(f"robot_id: {exc}") from exc
+        self._selected: int | None = None  # the learner's last selection (learned task), kept over a restart
+        self.clock_jumps = 0
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -169,9 +174,12 @@ class BehaviorNode(Node):
 
     def _on_selected(self, msg: String) -> None:
         try:
-            self.ctrl.select(np.array([lc.behavior_from_msg(msg)]))
+            behavior = lc.behavior_from_msg(msg)
         except ValueError as exc:
             self._reject("selected", exc)
+            return
+        self._selected = behavior
+        self.ctrl.select(np.array([behavior]))
 
     # -- the control tick -----------------------------------------------------------------------------
     def _maybe_tick(self) -> None:
@@ -180,7 +188,9 @@ class BehaviorNode(Node):
         self.fresh_ir = self.fresh_sw = False
         stamp = self.ir_stamp
         if stamp <= self.last_tick:
-            return  # the simulator re-sent a tick we answered already
+            if stamp > self.last_tick - CLOCK_JUMP:
+                return  # the simulator re-sent a tick we answered already (or a late one arrived)
+            self._restart_after_clock_jump(stamp)
         self.last_tick = stamp
         self.last_sensor_time = self._now()
         if self.stopped_stale:
@@ -207,6 +217,30 @@ class BehaviorNode(Node):
             self.pub_tx.publish(convert.bytes_msg(cmd.tx_packets[0].tobytes()))
         self._publish_introspection(stamp)
 
+    def _restart_after_clock_jump(self, stamp: float) -> None:
+        """Sensor time went backwards (a simulator restart, a looping bag, a driver's clock step).
+
+        The controller's state (position fixes, the radio's neighbour table,
+        the day/night clock) is stamped in the old time base, so it starts
+        afresh in the new one, with the same parameters, its random stream
+        continuing and the learner's last selection kept.
+        """
+        self.clock_jumps += 1
+        self.get_logger().warning(
+            f"sensor time went backwards from {self.last_tick:.3f} s to {stamp:.3f} s: restarting the controller "
+            f"({self.clock_jumps} clock jumps so far)")
+        self.ctrl = make_controller(self.task, 1, [self.robot_id], self.params, self._rng)
+        if self._selected is not None:
+            self.ctrl.select(np.array([self._selected]))
+        self.pose[:] = np.nan  # a fix stamped in the old time base would lie in the new one's future
+        self.pose_t[:] = np.nan
+        self.pose_new = False
+        self.rx = []
+        self._last_progress = -math.inf
+        self._behavior = ""
+        self._conditions = None
+        self._grip_sent = None
+
     def _publish_introspection(self, t: float) -> None:
         name = self.ctrl.active_behavior[0]
         if name != self._behavior:
@@ -215,12 +249,13 @@ class BehaviorNode(Node):
         values = self.ctrl.condition_values
         flags = [bool(values[p][0]) for p in _LEARNING_PREDICATES]
         index = int(sum(int(f) << (3 - k) for k, f in enumerate(flags)))
-        if index != self._conditions:
+        periodic = t - self._last_progress >= self.progress_period - 1e-9
+        if index != self._conditions or periodic:  # repeated for a learner that starts (or restarts) later
             self.pub_conditions.publish(lc.conditions_msg(*flags))
             self._conditions = index
         for col in np.flatnonzero(self.ctrl.events[0]):
             self.pub_events.publish(lc.event_msg(int(col)))
-        if t - self._last_progress >= self.progress_period - 1e-9:
+        if periodic:
             home = float(self.ctrl.home_distance[0])
             intruder = float(self.ctrl.intruder_distance[0])
             self.pub_progress.publish(lc.progress_msg(home if math.isfinite(home) else math.inf,
@@ -231,6 +266,8 @@ class BehaviorNode(Node):
         now = self._now()
         if self.last_tick == -math.inf or self.stopped_stale:
             return
+        if now < self.last_sensor_time - CLOCK_JUMP:  # the clock went backwards: count the silence from now
+            self.last_sensor_time = now
         if now - self.last_sensor_time > self.sensor_timeout:
             self.stopped_stale = True
             self.get_logger().warning(f"no sensor data for {self.sensor_timeout} s: stopping")
@@ -239,7 +276,8 @@ class BehaviorNode(Node):
     def summary(self) -> str:
         st = self.ctrl.state
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
-                f"{st.accepted_packets} rejected {st.rejected_packets}, dropped messages {self.rejected}")
+                f"{st.accepted_packets} rejected {st.rejected_packets}, dropped messages {self.rejected}, "
+                f"{self.clock_jumps} clock jumps")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

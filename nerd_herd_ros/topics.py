@@ -76,7 +76,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(BEHAVIOR, "std_msgs/msg/String", "controller->tools", LATCHED_QOS, "on change", "-",
           "The active behavior of the robot's controller."),
     Topic(CONDITIONS, "std_msgs/msg/UInt8MultiArray", "controller->learner", COMMAND_QOS,
-          "on change (every control tick is fine)", "-",
+          "on change, and repeated every progress_period (0.5 s) for a late-starting learner", "-",
           "The learning conditions of thesis section 8.2, 4 elements 0/1 in the order near_intruder, have_puck, "
           "at_home, night_time; layout.dim[0].label = those names joined by commas (size 4, stride 4). Read as "
           "bits, most significant first, they are the condition index 0..15 = the row of Tables 8.1/8.2/8.4 "

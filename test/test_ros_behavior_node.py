@@ -116,3 +116,65 @@ def test_namespace_gives_the_robot_id(ros) -> None:
     assert robot_id_from_namespace("/robot_12") == 12
     assert robot_id_from_namespace("/fleet/robot_3/") == 3
     assert robot_id_from_namespace("/") is None
+
+
+class _Spy:
+    """Stands in for a publisher: records what would have been published."""
+
+    def __init__(self) -> None:
+        self.msgs: list[object] = []
+
+    def publish(self, msg: object) -> None:
+        self.msgs.append(msg)
+
+
+def _sensor_tick(node, t: float) -> None:
+    import numpy as np
+
+    from nerd_herd_ros.ros import convert
+    from nerd_herd_ros.ros.stamps import to_time
+
+    sw = np.zeros(11, dtype=np.uint8)
+    sw[8:10] = 1  # ground sensed
+    node._on_ir(convert.ir_scan(to_time(t), "base_link", np.array([math.inf, math.inf]), 0.3, 0.3))
+    node._on_switches(convert.switches_msg(sw))
+
+
+def test_time_going_backwards_restarts_the_controller_and_keeps_the_selection(ros) -> None:
+    from std_msgs.msg import String
+
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "learned"}))
+    try:
+        node._on_selected(String(data="homing"))
+        for k in range(50):
+            _sensor_tick(node, 100.0 + 0.1 * k)
+        assert node.ticks == 50 and node.clock_jumps == 0
+        _sensor_tick(node, 104.9)  # the same stamp again (a re-sent tick) is not answered twice
+        _sensor_tick(node, 104.5)  # nor a late one
+        assert node.ticks == 50 and node.clock_jumps == 0
+        old = node.ctrl
+        for k in range(20):  # the simulator restarted: time begins again at 0
+            _sensor_tick(node, 0.1 * k)
+        assert node.ticks == 70 and node.clock_jumps == 1
+        assert node.ctrl is not old and node.ctrl.state.t == pytest.approx(1.9)  # a controller in the new time base
+        assert node.ctrl.state.counters.clock_faults == 0
+        assert node.ctrl._external[0].selected.tolist() == [1]  # the learner's homing (index 1), kept
+    finally:
+        node.destroy_node()
+
+
+def test_conditions_are_repeated_for_a_learner_that_starts_later(ros) -> None:
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0",
+                        parameter_overrides=_params({"task": "learned", "progress_period": 0.5}))
+    try:
+        node.pub_conditions = _Spy()
+        for k in range(31):  # 3 s of ticks, the condition never changes
+            _sensor_tick(node, 10.0 + 0.1 * k)
+        assert len(node.pub_conditions.msgs) == 7  # at 10.0 (the first) and every 0.5 s after it
+        assert len({bytes(m.data) for m in node.pub_conditions.msgs}) == 1
+    finally:
+        node.destroy_node()
