@@ -108,7 +108,12 @@ def _leaf_kind(tp: Any) -> type:
     return tp
 
 
-def _check_number(path: str, value: Any, kind: type, md: Mapping[str, Any]) -> Any:
+def check_number(path: str, value: Any, kind: type, md: Mapping[str, Any]) -> Any:
+    """``value`` as an ``int`` or ``float`` (``kind``) within ``md``'s ``low``/``high``; raises ConfigError.
+
+    An integer may stand for a float, a float with an integral value for an
+    integer; a bool never stands for a number, and a float must be finite.
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{path}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
     if kind is int:
@@ -132,7 +137,7 @@ def _convert(path: str, value: Any, tp: Any, md: Mapping[str, Any]) -> Any:
             raise ConfigError(f"{path}: expected true or false, got {value!r}")
         return value
     if tp in (int, float):
-        return _check_number(path, value, tp, md)
+        return check_number(path, value, tp, md)
     if tp is str:
         if not isinstance(value, str):
             raise ConfigError(f"{path}: expected a string, got {value!r}")

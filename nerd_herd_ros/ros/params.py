@@ -14,13 +14,12 @@ instead of reported as a success that changes nothing.
 
 from __future__ import annotations
 
-import math
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-from nerd_herd_ros.params import ConfigError, LeafSpec, build, leaf_specs, unflatten
+from nerd_herd_ros.params import ConfigError, LeafSpec, build, check_number, leaf_specs, unflatten
 
 T = TypeVar("T")
 
@@ -68,10 +67,11 @@ def check_value(name: str, value: Any, default: Any, low: float | None = None, h
                 choices: tuple[str, ...] | None = None) -> Any:
     """``value`` checked against the type of ``default``, the range and the choices; raises ConfigError.
 
-    An integer may stand for a float (a params file's ``rate: 5``), a float
-    with an integral value for an integer; a bool never stands for a number.
-    Range checks apply whatever the type rclpy stored (it checks a float
-    parameter's range only when the value is a float).
+    Numbers follow :func:`nerd_herd_ros.params.check_number` (the rules of
+    every config file): an integer may stand for a float (a params file's
+    ``rate: 5``), a float with an integral value for an integer.  Range checks
+    apply whatever type rclpy stored (it checks a float parameter's range only
+    when the value is a float).
     """
     kind = type(default)
     if kind is bool:
@@ -84,20 +84,7 @@ def check_value(name: str, value: Any, default: Any, low: float | None = None, h
         if choices is not None and value not in choices:
             raise ConfigError(f"{name}: {value!r} is not one of {', '.join(choices)}")
         return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{name}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
-    if kind is int:
-        if isinstance(value, float):
-            if not value.is_integer():
-                raise ConfigError(f"{name}: expected an integer, got {value!r}")
-            value = int(value)
-    else:
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise ConfigError(f"{name}: {value!r} is outside the allowed range [{low}, {high}]")
-    return value
+    return check_number(name, value, kind, {"low": low, "high": high})
 
 
 def declare_value(node: Node, name: str, default: Any, description: str, *,
