@@ -214,49 +214,114 @@ def to_mapping(obj: Any) -> dict[str, Any]:
     return dataclasses.asdict(obj)
 
 
+#: Section names that apply to every node (ROS 2 params files' wildcards).
+WILDCARDS = ("/**", "**")
+
+
+def _is_section(value: Any) -> bool:
+    return isinstance(value, Mapping) and "ros__parameters" in value
+
+
+def section_applies(key: Any, node_name: str | None) -> bool:
+    """Whether params-file section ``key`` configures node ``node_name`` (``None``: wildcards only)."""
+    if not isinstance(key, str):
+        return False
+    return key in WILDCARDS or (node_name is not None and key.strip("/").split("/")[-1] == node_name)
+
+
 def ros_parameters(document: Any, node_name: str | None = None) -> dict[str, Any]:
-    """The ``ros__parameters`` mapping of a params document (``/**`` then the node's)."""
+    """The ``ros__parameters`` mapping of a params document (``/**`` then the node's).
+
+    A document either is a bare mapping of parameters or consists of node sections
+    (``<node>: {ros__parameters: {...}}``) only; a mixture is an error (ROS would ignore
+    the plain keys), and so is a document none of whose sections applies to ``node_name``
+    (a misspelt node name would otherwise configure nothing).
+    """
     if not isinstance(document, Mapping):
         raise ConfigError(f"<root>: expected a mapping, got {type(document).__name__}")
-    sections = [k for k in document if isinstance(document[k], Mapping) and "ros__parameters" in document[k]]
+    sections = [k for k in document if _is_section(document[k])]
     if not sections:
-        return dict(document)
+        return _nested(document)
+    plain = [k for k in document if k not in sections]
+    if plain:
+        raise ConfigError(f"{plain[0]}: a plain key beside node sections ({', '.join(map(str, sections))}); "
+                          "ROS reads only a section's ros__parameters, so put it under one")
+    applying = [k for k in sections if section_applies(k, node_name)]
+    if not applying:
+        wanted = "/**" + (f" or {node_name}" if node_name else "")
+        raise ConfigError(f"no section applies to {node_name or 'every node'} (sections: "
+                          f"{', '.join(map(str, sections))}; expected {wanted})")
     merged: dict[str, Any] = {}
-    for key in sections:
-        if key in ("/**", "**") or (node_name is not None and key.strip("/").split("/")[-1] == node_name):
-            _deep_merge(merged, _nested(document[key]["ros__parameters"]))
+    for key in applying:
+        extra = sorted(map(str, set(document[key]) - {"ros__parameters"}))
+        if extra:
+            raise ConfigError(f"{key}.{extra[0]}: a node section holds only ros__parameters")
+        params = document[key]["ros__parameters"]
+        if params is None:
+            continue
+        if not isinstance(params, Mapping):
+            raise ConfigError(f"{key}.ros__parameters: expected a mapping, got {type(params).__name__}")
+        _deep_merge(merged, _nested(params))
     return merged
 
 
-def _nested(params: Mapping[str, Any]) -> dict[str, Any]:
+def _nested(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in params.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"{prefix}{key!r}: a parameter name must be a string, got {type(key).__name__}")
         if isinstance(value, Mapping):
-            value = _nested(value)
-        if "." in key:
-            _deep_merge(out, unflatten({key: value}))
-        else:
-            _deep_merge(out, {key: value})
+            value = _nested(value, f"{prefix}{key}.")
+        # a dotted name and a nested mapping may spell the same parameter: given twice is an error
+        _deep_merge(out, unflatten({key: value}) if "." in key else {key: value}, strict=prefix)
     return out
 
 
-def _deep_merge(dst: dict[str, Any], src: Mapping[str, Any]) -> None:
+def _deep_merge(dst: dict[str, Any], src: Mapping[str, Any], strict: str | None = None) -> None:
+    """Merge ``src`` into ``dst``; ``strict`` (a path prefix): a key set in both is an error, not an override."""
     for key, value in src.items():
         if isinstance(value, Mapping) and isinstance(dst.get(key), dict):
-            _deep_merge(dst[key], value)
+            _deep_merge(dst[key], value, None if strict is None else f"{strict}{key}.")
+        elif strict is not None and key in dst:
+            raise ConfigError(f"{strict}{key}: given twice (as a dotted name and nested, or as both a value "
+                              "and a group)")
         else:
             dst[key] = dict(value) if isinstance(value, Mapping) else value
 
 
 def load_yaml(path: str | Path) -> Any:
-    """Parse a YAML file, turning I/O and syntax errors into :class:`ConfigError`."""
+    """Parse a YAML file, turning I/O, encoding and syntax errors into :class:`ConfigError`.
+
+    Every mapping key must be a string (``1: 2`` is not a parameter name).
+    """
     try:
         with open(path, encoding="utf-8") as fh:
-            return yaml.safe_load(fh)
+            data = yaml.safe_load(fh)
+        check_keys(data)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from exc
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{path}: nested too deeply (or a self-referencing alias)") from exc
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
+    return data
+
+
+def check_keys(data: Any, prefix: str = "") -> None:
+    """Raise :class:`ConfigError` naming the first mapping key in ``data`` that is not a string."""
+    if isinstance(data, Mapping):
+        for key, value in data.items():
+            if not isinstance(key, str):
+                raise ConfigError(f"{prefix}{key!r}: a key must be a string, got {type(key).__name__} "
+                                  "(quote it)")
+            check_keys(value, f"{prefix}{key}.")
+    elif isinstance(data, list):
+        for k, value in enumerate(data):
+            check_keys(value, f"{prefix.rstrip('.')}[{k}].")
 
 
 def merge_overrides(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:

@@ -12,19 +12,60 @@ from typing import Any
 
 import yaml
 
-from nerd_herd_ros.params import build, leaf_specs, load_yaml, merge_overrides, ros_parameters, to_mapping
+from nerd_herd_ros.params import (
+    ConfigError,
+    build,
+    leaf_specs,
+    load_yaml,
+    merge_overrides,
+    ros_parameters,
+    to_mapping,
+)
 from nerd_herd_ros.sim.config import SimConfig
 
 NODE = "sim_node"
 
+#: The parameters every rclpy node declares itself (Jazzy).
+RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+#: sim_node's own (node-level) parameters besides the world's fields: those sim_node/node.py declares
+#: and rclpy's.  A plain list because this module must not import rclpy; test/test_params.py checks
+#: it against the node.  The node checks their values when it starts.
+NODE_PARAMETERS = ("mode", "real_time_factor", "lockstep_timeout", "startup_timeout", "duration",
+                   "ground_truth_rate", *RCLPY_PARAMETERS)
+
+
+def world_fields() -> list[str]:
+    """The top-level names of the world's fields (``seed``, ``arena``, ``robots``, ...)."""
+    return list(dict.fromkeys(s.name.split(".")[0] for s in leaf_specs(SimConfig)))
+
 
 def load_world(path: str | Path | None, overrides: dict[str, Any] | None = None) -> SimConfig:
-    """The world of params file ``path`` (``None``: the default world) with dotted overrides."""
-    base = {} if path is None else ros_parameters(load_yaml(path), NODE)
-    known = {s.name.split(".")[0] for s in leaf_specs(SimConfig)}
-    # A params file may also hold sim_node's own parameters (mode, duration, ...): not world fields.
+    """The world of params file ``path`` (``None``: the default world) with dotted overrides.
+
+    Any key that is neither a world field nor one of sim_node's :data:`NODE_PARAMETERS` is an
+    error: ROS ignores undeclared parameters, so a misspelt one would otherwise go unnoticed.
+    """
+    if path is None:
+        base: dict[str, Any] = {}
+    else:
+        try:
+            base = ros_parameters(load_yaml(path), NODE)
+        except ConfigError as exc:
+            text = str(exc)
+            raise ConfigError(text if text.startswith(f"{path}:") else f"{path}: {text}") from exc
+    known = world_fields()
+    for key in base:
+        if key not in known and key not in NODE_PARAMETERS:
+            raise ConfigError(f"{path}: {key}: neither a world field ({', '.join(known)}) nor a sim_node "
+                              f"parameter ({', '.join(NODE_PARAMETERS)})")
+    # sim_node's own parameters (mode, duration, ...) are not world fields.
     world = {k: v for k, v in base.items() if k in known}
-    return build(SimConfig, merge_overrides(world, overrides or {}))
+    try:
+        return build(SimConfig, merge_overrides(world, overrides or {}))
+    except ConfigError as exc:
+        if path is None:
+            raise
+        raise ConfigError(f"{path}: {exc}") from exc
 
 
 def default_world_yaml() -> str:

@@ -67,6 +67,102 @@ def test_missing_world_file() -> None:
         load_world("/nonexistent/world.yaml")
 
 
+# A params file with a misspelt or misplaced key must not validate: ROS ignores undeclared parameters.
+BAD_WORLD_FILES = [
+    ("robts:\n  count: 3\n", "robts: neither a world field"),
+    ("/**:\n  ros__parameters:\n    robts:\n      count: 3\n", "robts: neither a world field"),
+    ("sim_nod:\n  ros__parameters:\n    robots:\n      count: 3\n", "no section applies to sim_node"),
+    ("/**:\n  ros__parameters:\n    seed: 1\nrobots:\n  count: 99\n", "robots: a plain key beside node sections"),
+    ("/**:\n  ros__parameters:\n    seed: 1\n  extra: 2\n", "only ros__parameters"),
+    ("/**:\n  ros__parameters: 3\n", "ros__parameters: expected a mapping"),
+    ("{robots.count: 3, robots: {count: 4}}\n", "robots.count: given twice"),
+    ("robots.count: 3\nrobots: 4\n", "robots: given twice"),
+    ("/**:\n  ros__parameters:\n    moed: free\n", "moed: neither"),
+    ("robots:\n  1: 2\n", r"robots\.1: a key must be a string"),
+    ("robots:\n  count: 3\n  1: 2\n", r"robots\.1: a key must be a string"),
+    ("1: 2\n", "1: a key must be a string"),
+    ("[" * 5000 + "]" * 5000 + "\n", "nested too deeply"),
+    ("a: &x {b: *x}\n", "nested too deeply"),
+    (b"56\xad\xcfh1\x00robots: 5", "not UTF-8"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD_WORLD_FILES, ids=[f"bad{k}" for k in range(len(BAD_WORLD_FILES))])
+def test_bad_world_files_are_config_errors_naming_file_and_key(tmp_path: Path, text: str | bytes,
+                                                                 message: str) -> None:
+    f = tmp_path / "w.yaml"
+    f.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with pytest.raises(ConfigError, match=message) as info:
+        load_world(f)
+    assert str(info.value).startswith(f"{f}: ")
+
+
+GOOD_WORLD_FILES = [
+    ("robots.count: 3\n", 3),
+    ("/**:\n  ros__parameters:\n    robots: {count: 4}\n    mode: free\n    use_sim_time: true\n", 4),
+    ("/**:\n  ros__parameters:\n    robots: {count: 4}\nsim_node:\n  ros__parameters:\n    robots.count: 6\n", 6),
+    ("/**:\n  ros__parameters:\n    robots: {count: 4}\nbehavior_node:\n  ros__parameters:\n    task: x\n", 4),
+    ("/nh/sim_node:\n  ros__parameters:\n    duration: 10.0\n    robots: {count: 2}\n", 2),
+    ("/**:\n  ros__parameters:\n", 5),
+]
+
+
+@pytest.mark.parametrize(("text", "robots"), GOOD_WORLD_FILES, ids=[f"good{k}" for k in range(len(GOOD_WORLD_FILES))])
+def test_good_world_files(tmp_path: Path, text: str, robots: int) -> None:
+    f = tmp_path / "w.yaml"
+    f.write_text(text)
+    assert load_world(f).robots.count == robots
+
+
+def test_bad_fleet_files_are_config_errors(tmp_path: Path) -> None:
+    from nerd_herd_ros.fleet import load_fleet
+
+    for text, message in [("world:\n  robots:\n    1: 2\n", r"world\.robots\.1: a key must be a string"),
+                          ("{1: 2, fleet: {}}\n", "1: a key must be a string"),
+                          ("[" * 5000 + "\n", "nested too deeply|not valid YAML")]:
+        f = tmp_path / "f.yaml"
+        f.write_text(text)
+        with pytest.raises(ConfigError, match=message):
+            load_fleet(f)
+
+
+def _declared_in_sim_node() -> set[str]:
+    """The names sim_node/node.py passes to declare_value (read from the source: no rclpy needed)."""
+    import ast
+
+    tree = ast.parse((REPO / "sim_node" / "node.py").read_text())
+    return {call.args[1].value for call in ast.walk(tree)
+            if isinstance(call, ast.Call) and getattr(call.func, "id", None) == "declare_value"
+            and isinstance(call.args[1], ast.Constant)}
+
+
+def test_node_parameter_list_matches_sim_node_source() -> None:
+    from nerd_herd_ros.worldfile import NODE_PARAMETERS, RCLPY_PARAMETERS
+
+    assert _declared_in_sim_node() | set(RCLPY_PARAMETERS) == set(NODE_PARAMETERS)
+
+
+def test_node_parameter_list_matches_what_sim_node_declares(ros) -> None:
+    from nerd_herd_ros.worldfile import NODE_PARAMETERS, world_fields
+    from sim_node.node import SimNode
+
+    node = SimNode()
+    try:
+        declared = {name.split(".")[0] for name in node._parameters}
+    finally:
+        node.destroy_node()
+    assert declared - set(world_fields()) == set(NODE_PARAMETERS)
+
+
+def test_config_command_without_file_prints_the_default(capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros.cli import main
+
+    assert main(["config"]) == 0
+    assert capsys.readouterr().out == default_world_yaml()
+    assert main(["config", str(REPO / "config" / "world.yaml")]) == 0
+    assert "valid: 5 robots" in capsys.readouterr().out
+
+
 def test_merge_overrides_nested() -> None:
     assert merge_overrides({"a": {"b": 1, "c": 2}}, {"a.c": 3}) == {"a": {"b": 1, "c": 3}}
 
