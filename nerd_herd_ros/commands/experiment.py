@@ -17,7 +17,12 @@ def _option(text: str) -> tuple[str, object]:
         raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
     import yaml
 
-    return key.strip(), yaml.safe_load(value)
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except (yaml.YAMLError, RecursionError) as exc:
+        detail = (getattr(exc, "problem", None) or str(exc).splitlines()[0]) if isinstance(exc, yaml.YAMLError) \
+            else "nested too deeply"
+        raise argparse.ArgumentTypeError(f"{key.strip()}: the value {value!r} is not valid YAML ({detail})") from None
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"unknown option(s) {', '.join(unknown)} (see 'nerd_herd experiment list')")
         for e in experiments:
             own = {k: v for k, v in kwargs["options"].items() if k in e.protocol.options}  # type: ignore[union-attr]
-            e.protocol.replaced(args.trials, args.robots, args.duration, own)
+            runner.check(e, args.seed, args.trials, args.robots, args.duration, own)
     except ValueError as exc:
         print(f"nerd_herd experiment: {exc}", file=sys.stderr)
         return 2

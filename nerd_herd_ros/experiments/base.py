@@ -29,6 +29,7 @@ level and picklable (plain attributes only); :meth:`trial` must depend only on
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,18 +56,22 @@ class Protocol:
 
     def replaced(self, trials: int | None = None, robots: int | None = None, duration: float | None = None,
                  options: Mapping[str, Any] | None = None) -> Protocol:
-        """A copy with the given values overriding; unknown option names are an error."""
+        """A copy with the given values overriding.
+
+        Unknown option names are an error, and so is a value not of its default's kind
+        (:func:`checked_option`); ``duration`` must be finite and positive.
+        """
         opts = dict(self.options)
         for key, value in (options or {}).items():
             if key not in opts:
                 known = ", ".join(sorted(opts)) or "none"
                 raise ValueError(f"unknown option {key!r} (this experiment's options: {known})")
-            opts[key] = value
+            opts[key] = checked_option(f"option {key}", value, opts[key])
         for name, value in (("trials", trials), ("robots", robots)):
             if value is not None and (isinstance(value, bool) or int(value) < 1):
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if duration is not None and not float(duration) > 0:
-            raise ValueError(f"duration must be positive seconds, got {duration!r}")
+        if duration is not None and not (0 < float(duration) < math.inf):
+            raise ValueError(f"duration must be finite positive seconds, got {duration!r}")
         return dataclasses.replace(
             self,
             trials=self.trials if trials is None else int(trials),
@@ -77,6 +82,53 @@ class Protocol:
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def checked_option(path: str, value: Any, default: Any) -> Any:
+    """``value`` checked against the kind of ``default`` (raises ValueError naming ``path``).
+
+    A bool stands only for a bool; a number for a number (an integer option takes an
+    integral value), finite; a string for a string; a list for a list whose items are of
+    the kind of the default's first item; a mapping for a mapping whose values are of the
+    kind of the default's value of the same key.  Numbers anywhere must be finite.
+    """
+    from nerd_herd_ros.params import check_number
+
+    if default is None:
+        return _finite(path, value)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if isinstance(default, (int, float)):
+        return check_number(path, value, int if isinstance(default, int) else float, {})
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ValueError(f"{path}: expected a string, got {value!r}")
+        return value
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"{path}: expected a list like {list(default)!r}, got {value!r}")
+        item = default[0] if default else None
+        return [checked_option(f"{path}[{k}]", v, item) for k, v in enumerate(value)]
+    if isinstance(default, Mapping):
+        if not isinstance(value, Mapping):
+            raise ValueError(f"{path}: expected a mapping like {dict(default)!r}, got {value!r}")
+        return {k: checked_option(f"{path}.{k}", v, default.get(k)) for k, v in value.items()}
+    return _finite(path, value)
+
+
+def _finite(path: str, value: Any) -> Any:
+    """``value`` unchanged if no float in it is NaN or infinite."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{path}: expected a finite number, got {value!r}")
+    if isinstance(value, (list, tuple)):
+        for k, v in enumerate(value):
+            _finite(f"{path}[{k}]", v)
+    elif isinstance(value, Mapping):
+        for k, v in value.items():
+            _finite(f"{path}.{k}", v)
+    return value
 
 
 @dataclass

@@ -89,6 +89,26 @@ def tasks_for(experiment: Experiment, protocol: Protocol, seed: int) -> list[Tas
     return out
 
 
+def check(experiment: Experiment, seed: int = 0, trials: int | None = None, robots: int | None = None,
+          duration: float | None = None, options: Mapping[str, Any] | None = None) -> tuple[Protocol, list[Task]]:
+    """The protocol and tasks of a run, or a ValueError naming the bad override (before any trial runs)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    try:
+        protocol = experiment.protocol.replaced(trials, robots, duration, options)
+    except ValueError as exc:
+        raise ValueError(f"{experiment.name}: {exc}") from exc
+    try:
+        tasks = tasks_for(experiment, protocol, seed)
+    except (ValueError, TypeError, KeyError, IndexError) as exc:
+        given = ", ".join(f"{k}={v!r}" for k, v in (options or {}).items())
+        raise ValueError(f"{experiment.name}: no protocol for these overrides"
+                         + (f" (options {given})" if given else "") + f": {exc}") from exc
+    if not tasks:
+        raise ValueError(f"{experiment.name}: the overrides leave no trial to run")
+    return protocol, tasks
+
+
 def _run_task(experiment: Experiment, task: Task) -> tuple[int, int, dict[str, Any], tuple[float, float]]:
     start = time.perf_counter()
     cpu = time.process_time()
@@ -258,10 +278,9 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
         options: Mapping[str, Any] | None = None, progress: bool = True, echo: bool = True) -> RunResult:
     """Run one experiment and write its files under ``out/<name>/`` (see the module docstring)."""
     start = time.perf_counter()
-    protocol = experiment.protocol.replaced(trials, robots, duration, options)
+    protocol, tasks = check(experiment, seed, trials, robots, duration, options)
     out_dir = Path(out) / experiment.name
     out_dir.mkdir(parents=True, exist_ok=True)
-    tasks = tasks_for(experiment, protocol, seed)
     write_json(out_dir / "config.json", {
         "experiment": experiment.name,
         "title": experiment.title,
