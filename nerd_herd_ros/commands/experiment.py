@@ -82,7 +82,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"nerd_herd experiment: {exc}", file=sys.stderr)
         return 2
     if args.reanalyse:
-        results = [runner.reanalyse(e, out=args.out) for e in experiments]
+        try:
+            results = [runner.reanalyse(e, out=args.out) for e in experiments]
+        except runner.ResultsError as exc:
+            print(f"nerd_herd experiment: cannot reanalyse: {exc}", file=sys.stderr)
+            return 2
         if args.name == "all":
             from pathlib import Path
 

@@ -27,6 +27,7 @@ import json
 import math
 import multiprocessing
 import os
+import shutil
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -181,13 +182,65 @@ def write_timing(rows: Sequence[Mapping[str, Any]], out_dir: Path) -> str:
     return "timing.csv"
 
 
+class ResultsError(ValueError):
+    """A results directory is missing, damaged or inconsistent (the message names the file and line)."""
+
+
+def _read_json(path: Path) -> Any:
+    if not path.is_file():
+        raise ResultsError(f"{path}: missing (not the directory of a finished run?)")
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{path}: cannot read ({exc})") from exc
+    except json.JSONDecodeError as exc:
+        raise ResultsError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from exc
+
+
 def load_rows(out_dir: Path) -> list[dict[str, Any]]:
-    """The rows of a finished run (``trials.jsonl``, with ``timing.csv`` merged back in if present)."""
-    rows = [json.loads(line) for line in (out_dir / "trials.jsonl").read_text().splitlines() if line.strip()]
+    """The rows of a finished run (``trials.jsonl``, with ``timing.csv`` merged back in if present).
+
+    Raises :class:`ResultsError` naming the file and line of a damaged row.
+    """
+    path = out_dir / "trials.jsonl"
+    if not path.is_file():
+        raise ResultsError(f"{path}: missing (not the directory of a finished run?)")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{path}: cannot read ({exc})") from exc
+    rows: list[dict[str, Any]] = []
+    seen: set[tuple[int, int]] = set()
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ResultsError(f"{path}:{lineno}: not a JSON row ({exc.msg}; cut short?)") from exc
+        if not isinstance(row, dict) or not all(isinstance(row.get(k), int) for k in ("cell", "trial")):
+            raise ResultsError(f"{path}:{lineno}: not a trial row (a JSON object with integer cell and trial)")
+        key = (row["cell"], row["trial"])
+        if key in seen:
+            raise ResultsError(f"{path}:{lineno}: trial {key[1]} of cell {key[0]} appears twice")
+        seen.add(key)
+        rows.append(row)
     timing = out_dir / "timing.csv"
     if timing.is_file():
-        with open(timing, newline="") as fh:
-            times = {(int(r["cell"]), int(r["trial"])): r for r in csv.DictReader(fh)}
+        times: dict[tuple[int, int], dict[str, str]] = {}
+        try:
+            with open(timing, newline="") as fh:
+                reader = csv.DictReader(fh)
+                for r in reader:
+                    try:
+                        times[(int(r["cell"]), int(r["trial"]))] = r
+                        if r["wall_s"] != "":
+                            float(r["wall_s"]), float(r["cpu_s"] or 0.0)
+                    except (KeyError, TypeError, ValueError) as exc:
+                        raise ResultsError(f"{timing}:{reader.line_num}: not a timing row "
+                                           f"(cell,trial,wall_s,cpu_s): {exc}") from exc
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise ResultsError(f"{timing}: cannot read ({exc})") from exc
         for row in rows:
             t = times.get((int(row["cell"]), int(row["trial"])))
             if t is not None and t["wall_s"] != "":
@@ -280,20 +333,30 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
     start = time.perf_counter()
     protocol, tasks = check(experiment, seed, trials, robots, duration, options)
     out_dir = Path(out) / experiment.name
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_json(out_dir / "config.json", {
-        "experiment": experiment.name,
-        "title": experiment.title,
-        "seed": int(seed),
-        "protocol": protocol.as_dict(),
-        "cells": experiment.cells(protocol),
-        "trials": len(tasks),
-        "command": " ".join(sys.argv) if sys.argv and sys.argv[0] else "",
-    })
-    rows, trials_elapsed = execute(experiment, tasks, jobs=jobs, progress=progress)
-    files = write_rows(rows, out_dir) + [write_timing(rows, out_dir)]
+    # Write into a sibling directory and put it in place only once the trials and the analysis
+    # succeeded: a failing rerun must not leave a finished OUT/<name>/ half rewritten.
+    work = Path(out) / f".{experiment.name}.partial-{os.getpid()}"
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
     used_jobs = max(1, min(int(jobs), len(tasks) or 1))
-    analysis, section = _finish(experiment, protocol, rows, seed, out_dir, trials_elapsed, used_jobs, start)
+    try:
+        write_json(work / "config.json", {
+            "experiment": experiment.name,
+            "title": experiment.title,
+            "seed": int(seed),
+            "protocol": protocol.as_dict(),
+            "cells": experiment.cells(protocol),
+            "trials": len(tasks),
+            "command": " ".join(sys.argv) if sys.argv and sys.argv[0] else "",
+        })
+        rows, trials_elapsed = execute(experiment, tasks, jobs=jobs, progress=progress)
+        files = write_rows(rows, work) + [write_timing(rows, work)]
+        analysis, section = _finish(experiment, protocol, rows, seed, work, trials_elapsed, used_jobs, start)
+        _replace_dir(work, out_dir)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
     elapsed = time.perf_counter() - start
     files += ["config.json", "section.md", "summary.json", *analysis.figures, *analysis.files]
     if echo:
@@ -303,6 +366,23 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
               f"({trials_elapsed:.1f} s, {used_jobs} workers), total {elapsed:.1f} s; files in {out_dir}")
     return RunResult(experiment.name, out_dir, protocol, rows, analysis, elapsed, trials_elapsed, used_jobs,
                      section, files)
+
+
+def _replace_dir(new: Path, target: Path) -> None:
+    """Put directory ``new`` in the place of ``target`` (which may exist): renames, so never half of each."""
+    if not target.exists():
+        os.rename(new, target)
+        return
+    old = target.with_name(f".{target.name}.old-{os.getpid()}")
+    if old.exists():
+        shutil.rmtree(old)
+    os.rename(target, old)
+    try:
+        os.rename(new, target)
+    except BaseException:
+        os.rename(old, target)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _finish(experiment: Experiment, protocol: Protocol, rows: list[dict[str, Any]], seed: int, out_dir: Path,
@@ -329,16 +409,33 @@ def reanalyse(experiment: Experiment, out: str | Path = "results", echo: bool = 
     """Redo the analysis of a finished run from its files (no trial is rerun): section, summary, figures."""
     start = time.perf_counter()
     out_dir = Path(out) / experiment.name
-    config = json.loads((out_dir / "config.json").read_text())
-    p = config["protocol"]
-    protocol = Protocol(int(p["trials"]), int(p["robots"]), float(p["duration"]), dict(p["options"]))
+    if not out_dir.is_dir():
+        raise ResultsError(f"{out_dir}: no results directory (run `nerd_herd experiment {experiment.name}` first)")
+    config = _read_json(out_dir / "config.json")
+    try:
+        p = config["protocol"]
+        protocol = Protocol(int(p["trials"]), int(p["robots"]), float(p["duration"]), dict(p["options"]))
+        seed, expected = int(config["seed"]), int(config["trials"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ResultsError(f"{out_dir / 'config.json'}: not a run's config (protocol, seed, trials): {exc!r}") from exc
+    if config.get("experiment", experiment.name) != experiment.name:
+        raise ResultsError(f"{out_dir / 'config.json'}: a run of {config['experiment']!r}, not {experiment.name!r}")
     rows = load_rows(out_dir)
+    if len(rows) != expected:
+        raise ResultsError(f"{out_dir / 'trials.jsonl'}: {len(rows)} trial rows but config.json says {expected} "
+                           "trials (rows lost or the run incomplete): rerun the experiment")
     old = out_dir / "summary.json"
-    timing = json.loads(old.read_text()).get("timing", {}) if old.is_file() else {}
-    trials_elapsed = float(timing.get("trials_s", sum(float(r.get(WALL, 0.0)) for r in rows)))
-    jobs = int(timing.get("jobs", 1))
-    analysis, section = _finish(experiment, protocol, rows, int(config["seed"]), out_dir, trials_elapsed, jobs,
-                                start, float(timing["total_s"]) if "total_s" in timing else None)
+    summary = _read_json(old) if old.is_file() else {}
+    timing = summary.get("timing", {}) if isinstance(summary, dict) else None
+    try:
+        if not isinstance(timing, dict):
+            raise TypeError("no timing mapping")
+        trials_elapsed = float(timing.get("trials_s", sum(float(r.get(WALL, 0.0)) for r in rows)))
+        jobs = int(timing.get("jobs", 1))
+        total = float(timing["total_s"]) if "total_s" in timing else None
+    except (TypeError, ValueError) as exc:
+        raise ResultsError(f"{old}: not a run's summary (timing.trials_s, jobs, total_s): {exc}") from exc
+    analysis, section = _finish(experiment, protocol, rows, seed, out_dir, trials_elapsed, jobs, start, total)
     if echo and analysis.printed:
         print(analysis.printed.rstrip())
         print(f"{experiment.name}: {analysis.verdict} (reanalysed {len(rows)} trials in {out_dir})")

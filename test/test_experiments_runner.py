@@ -1,0 +1,152 @@
+"""The experiment runner's results directory: replaced only by a run that succeeded, and reanalysed only
+when its files are whole and consistent (a tiny fake experiment, no simulation)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from nerd_herd_ros.experiments import runner
+from nerd_herd_ros.experiments.base import Analysis, Experiment, Protocol
+
+
+class FakeExperiment(Experiment):
+    name = "fake"
+    title = "a fake experiment"
+    claim = "nothing"
+    protocol = Protocol(trials=2, robots=1, duration=1.0,
+                        options={"fail": "", "value": 1.0})  # fail: '', 'trial', 'interrupt' or 'analysis'
+
+    def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
+        return [{"cell_value": 1}, {"cell_value": 2}]
+
+    def trial(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
+        if config["fail"] == "trial" and config["cell_value"] == 2:
+            raise RuntimeError("boom")
+        if config["fail"] == "interrupt" and config["cell_value"] == 2:
+            raise KeyboardInterrupt
+        return {"metric": config["value"] * config["cell_value"], "detail": [seed % 7, 1]}
+
+    def analyse(self, rows: list[dict[str, Any]], protocol: Protocol, out_dir: Path) -> Analysis:
+        (out_dir / "figure.txt").write_text(f"{len(rows)} rows\n")
+        if protocol.options["fail"] == "analysis":
+            raise ValueError("analysis failed")
+        return Analysis(headline={"n": len(rows), "sum": sum(r["metric"] for r in rows)}, verdict="reproduced",
+                        section="body", figures=["figure.txt"])
+
+
+def _run(out: Path, **kw: Any) -> runner.RunResult:
+    return runner.run(FakeExperiment(), out=out, seed=3, jobs=1, progress=False, echo=False, **kw)
+
+
+def _snapshot(d: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+@pytest.fixture()
+def finished(tmp_path: Path) -> Path:
+    """OUT with a finished fake run (4 rows), a REPORT.md and another experiment's directory."""
+    out = tmp_path / "out"
+    _run(out)
+    (out / "REPORT.md").write_text("report\n")
+    (out / "other").mkdir()
+    (out / "other" / "section.md").write_text("other\n")
+    return out
+
+
+@pytest.mark.parametrize(("failure", "error"), [("trial", RuntimeError), ("interrupt", KeyboardInterrupt),
+                                                ("analysis", ValueError)])
+def test_a_failing_rerun_leaves_the_finished_results_untouched(finished: Path, failure: str,
+                                                                error: type[BaseException]) -> None:
+    before = _snapshot(finished / "fake")
+    with pytest.raises(error):
+        _run(finished, trials=3, options={"fail": failure, "value": 5.0})
+    assert _snapshot(finished / "fake") == before
+    assert sorted(p.name for p in finished.iterdir()) == ["REPORT.md", "fake", "other"]  # no partial left
+    again = runner.reanalyse(FakeExperiment(), out=finished, echo=False)
+    assert len(again.rows) == 4
+
+
+def test_a_successful_rerun_replaces_only_its_own_directory(finished: Path) -> None:
+    (finished / "fake" / "stale.png").write_text("from an older run")
+    result = _run(finished, trials=3, options={"value": 2.0})
+    d = finished / "fake"
+    assert result.out_dir == d
+    assert json.loads((d / "config.json").read_text())["trials"] == 6
+    assert len((d / "trials.jsonl").read_text().splitlines()) == 6
+    assert not (d / "stale.png").exists()
+    assert sorted(p.name for p in finished.iterdir()) == ["REPORT.md", "fake", "other"]
+    assert (finished / "other" / "section.md").read_text() == "other\n"
+    assert runner.reanalyse(FakeExperiment(), out=finished, echo=False).analysis.headline["n"] == 6
+
+
+def test_run_many_writes_the_report_beside_the_directories(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    results = runner.run_many([FakeExperiment()], out=out, seed=1, jobs=1, progress=False, echo=False)
+    assert (out / "REPORT.md").read_text().count("## fake") == 1
+    assert results[0].out_dir == out / "fake" and (out / "fake" / "summary.json").is_file()
+    assert sorted(p.name for p in out.iterdir()) == ["REPORT.md", "fake"]
+
+
+def _truncate(d: Path) -> None:
+    text = (d / "trials.jsonl").read_text()
+    (d / "trials.jsonl").write_text(text[: len(text.splitlines()[0]) + 10])
+
+
+def _drop_row(d: Path) -> None:
+    lines = (d / "trials.jsonl").read_text().splitlines(keepends=True)
+    (d / "trials.jsonl").write_text("".join(lines[:1] + lines[2:]))
+
+
+def _duplicate_row(d: Path) -> None:
+    lines = (d / "trials.jsonl").read_text().splitlines(keepends=True)
+    (d / "trials.jsonl").write_text("".join(lines[:1] + lines[:1] + lines[2:]))
+
+
+DAMAGE = [
+    ("missing directory", lambda d: shutil.rmtree(d), r"fake: no results directory"),
+    ("empty directory", lambda d: [p.unlink() for p in d.iterdir()], r"config\.json: missing"),
+    ("no config.json", lambda d: (d / "config.json").unlink(), r"config\.json: missing"),
+    ("broken config.json", lambda d: (d / "config.json").write_text('{"seed": 1,\n'), r"config\.json:2: not valid"),
+    ("config.json without protocol", lambda d: (d / "config.json").write_text("{}"), r"config\.json: not a run"),
+    ("no trials.jsonl", lambda d: (d / "trials.jsonl").unlink(), r"trials\.jsonl: missing"),
+    ("trials.jsonl cut mid-line", _truncate, r"trials\.jsonl:2: not a JSON row"),
+    ("empty trials.jsonl", lambda d: (d / "trials.jsonl").write_text(""), r"0 trial rows but config\.json says 4"),
+    ("a row deleted", _drop_row, r"trials\.jsonl: 3 trial rows but config\.json says 4"),
+    ("a row twice", _duplicate_row, r"trials\.jsonl:2: trial 0 of cell 0 appears twice"),
+    ("a row not an object", lambda d: (d / "trials.jsonl").write_text("[1]\n"), r"trials\.jsonl:1: not a trial"),
+    ("damaged timing.csv", lambda d: (d / "timing.csv").write_text("cell,trial,wall_s,cpu_s\n0,0,1,1\n0x,1,2,2\n"),
+     r"timing\.csv:3: not a timing row"),
+    ("timing.csv short row", lambda d: (d / "timing.csv").write_text("cell,trial,wall_s,cpu_s\n0\n"),
+     r"timing\.csv:2: not a timing row"),
+    ("broken summary.json", lambda d: (d / "summary.json").write_text("{"), r"summary\.json:1: not valid JSON"),
+]
+
+
+@pytest.mark.parametrize(("damage", "message"), [d[1:] for d in DAMAGE], ids=[d[0] for d in DAMAGE])
+def test_reanalyse_refuses_damaged_results_naming_file_and_line(finished: Path, damage, message: str) -> None:
+    d = finished / "fake"
+    damage(d)
+    before = _snapshot(d) if d.is_dir() else None
+    with pytest.raises(runner.ResultsError, match=message):
+        runner.reanalyse(FakeExperiment(), out=finished, echo=False)
+    if before is not None:
+        assert _snapshot(d) == before  # summary.json and section.md not overwritten
+
+
+def test_cli_reanalyse_of_damaged_results_exits_2(finished: Path, monkeypatch: pytest.MonkeyPatch,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros.cli import main
+    from nerd_herd_ros.experiments import registry
+
+    monkeypatch.setattr(registry, "get", lambda name: FakeExperiment())
+    _drop_row(finished / "fake")
+    assert main(["experiment", "fake", "--reanalyse", "--out", str(finished)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot reanalyse" in err and "3 trial rows but config.json says 4" in err and "Traceback" not in err
+    assert main(["experiment", "fake", "--reanalyse", "--out", str(finished / "nowhere")]) == 2
+    assert "no results directory" in capsys.readouterr().err
