@@ -38,10 +38,10 @@ def run(args: argparse.Namespace) -> int:
 
     record = "" if args.no_record else str(out / "bag")
     picture = "" if args.no_record else str(out / "run.png")
+    ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed,
+                           "record": record, "picture": picture})  # checks the flags before anything moves
     if record:
         _fresh_dir(Path(record))
-    ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed,
-                           "record": record, "picture": picture})
     print(f"nerd_herd demo: {args.robots} robots, task {args.task}, {args.duration:.0f} s simulated, over DDS "
           f"(ROS_DOMAIN_ID={_domain()}), one process, lockstep", flush=True)
     result = Fleet(ff, progress=not args.quiet).run()
@@ -57,13 +57,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _headless(args: argparse.Namespace, out: Path) -> int:
+    from nerd_herd_ros.fleet import load_fleet
     from nerd_herd_ros.headless import run_headless
-    from nerd_herd_ros.params import build
-    from nerd_herd_ros.sim.config import SimConfig
 
-    world = build(SimConfig, {"robots": {"count": args.robots}, "seed": args.seed})
-    print(f"nerd_herd demo: {args.robots} robots, task {args.task}, {args.duration:.0f} s simulated, headless")
-    result = run_headless(world, args.task, args.duration, progress=not args.quiet)
+    # the same FleetConfig checks as the ROS path (robots, task, duration, seed), ConfigError otherwise
+    ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed})
+    fc = ff.fleet
+    print(f"nerd_herd demo: {fc.robots} robots, task {fc.task}, {fc.duration:.0f} s simulated, headless")
+    result = run_headless(ff.world_config(), fc.task, fc.duration, progress=not args.quiet)
     print(result.text())
     return 0
 
