@@ -340,3 +340,120 @@ def test_installed_definitions_when_available() -> None:
     assert [f[0] for f in types[SCAN][1]] == [f[0] for f in TS.fielddefs[SCAN][1]]
     assert msgdefs.type_description_hash(SCAN).startswith("RIHS01_")
     assert msgdefs.type_description_hash(SCAN) == TS.hash_rihs01(SCAN)
+
+
+# -- damaged files: self-contained chunks, CRCs, impossible lengths, bad metadata.yaml -------------------
+def _chunk_offsets(mcap: Path) -> list[tuple[int, int]]:
+    """(offset, length) of every chunk record, from the summary's chunk index."""
+    from mcap.reader import make_reader
+
+    with open(mcap, "rb") as fh:
+        return [(c.chunk_start_offset, c.chunk_length) for c in make_reader(fh).get_summary().chunk_indexes]
+
+
+def _damage(src: Path, dst: Path, chunk: int, truncate: bool = False) -> int:
+    """Copy ``src`` to ``dst`` with 10 bytes XORed in the middle of chunk ``chunk``; returns that chunk's offset."""
+    data = bytearray(src.read_bytes())
+    off, length = _chunk_offsets(src)[chunk]
+    mid = off + length // 2
+    for i in range(mid, mid + 10):
+        data[i] ^= 0xFF
+    if truncate:  # and cut off the summary (a crash after the damage)
+        del data[_chunk_offsets(src)[-1][0] + 20:]
+    dst.write_bytes(bytes(data))
+    return off
+
+
+def _messages_per_chunk(mcap: Path) -> list[int]:
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    out = []
+    with open(mcap, "rb") as fh:
+        for rec in StreamReader(fh, emit_chunks=True).records:
+            if isinstance(rec, Chunk):
+                out.append(sum(isinstance(r, Message) for r in breakup_chunk(rec)))
+    return out
+
+
+def test_every_chunk_declares_the_channels_it_uses(tmp_path: Path) -> None:
+    from mcap.records import Channel, Chunk, Message, Schema
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    write_bag(tmp_path / "b", n=300, chunk_size=2048)
+    chunks = 0
+    with open(tmp_path / "b" / "b_0.mcap", "rb") as fh:
+        for rec in StreamReader(fh, emit_chunks=True).records:
+            if not isinstance(rec, Chunk):
+                continue
+            chunks += 1
+            schemas, chans = set(), set()
+            for r in breakup_chunk(rec, validate_crc=True):
+                if isinstance(r, Schema):
+                    schemas.add(r.id)
+                elif isinstance(r, Channel):
+                    assert r.schema_id in schemas  # schema before channel, in the same chunk
+                    chans.add(r.id)
+                elif isinstance(r, Message):
+                    assert r.channel_id in chans  # channel before its first message, in the same chunk
+    assert chunks > 10
+
+
+@pytest.mark.parametrize(("chunk", "truncate"), [(0, False), (1, False), (5, False), (0, True), (1, True),
+                                                 (-1, False)])
+def test_a_damaged_chunk_loses_only_its_own_messages(tmp_path: Path, chunk: int, truncate: bool) -> None:
+    from rosbags.rosbag2 import Reader
+
+    write_bag(tmp_path / "b", n=300, chunk_size=4096)
+    src = tmp_path / "b" / "b_0.mcap"
+    per_chunk = _messages_per_chunk(src)
+    expected = 600 - per_chunk[chunk]
+    if truncate:
+        expected -= per_chunk[-1]  # the last chunk is cut off
+    bad = tmp_path / "bad.mcap"
+    _damage(src, bad, chunk, truncate=truncate)
+    meta, res = reader.recover(bad, tmp_path / "fixed")
+    assert res.bad_chunks == 1 and res.unknown_channel_messages == 0
+    assert meta.message_count == res.messages == expected
+    with Reader(tmp_path / "fixed") as r:  # the independent reader agrees
+        assert r.message_count == expected
+        assert {c.topic for c in r.connections} == {"/robot_0/behavior", "/robot_0/ir"}
+
+
+def _raw_mcap(path: Path, records: list[bytes], chunked: bool) -> None:
+    """A file without summary: header, then ``records`` (in one chunk when ``chunked``)."""
+    from nerd_herd_ros.bag import writer as wr
+
+    body = b"".join(records)
+    if chunked:
+        head = struct.pack("<QQQI", 0, 0, len(body), zlib.crc32(body)) + wr._U32.pack(0) + wr._U64.pack(len(body))
+        body = wr._record(wr.OP_CHUNK, head + body)
+    path.write_bytes(wr.MAGIC + wr._record(wr.OP_HEADER, wr._str("ros2") + wr._str("t")) + body)
+
+
+def _message(cid: int, t: int) -> bytes:
+    from nerd_herd_ros.bag import writer as wr
+
+    return wr._record(wr.OP_MESSAGE, struct.pack("<HIQQ", cid, 1, t, t) + string_cdr("x"))
+
+
+@pytest.mark.parametrize(("declared", "chunked", "messages", "unknown"), [
+    ((1,), False, 3, 0), ((1,), True, 3, 0), ((), False, 0, 3), ((), True, 0, 3), ((2,), True, 0, 3)])
+def test_messages_of_undeclared_channels_are_counted_and_reported(tmp_path: Path, declared: tuple[int, ...],
+                                                                  chunked: bool, messages: int, unknown: int) -> None:
+    from nerd_herd_ros.bag import writer as wr
+
+    recs = [wr.schema_record(1, STRING, "ros2msg", definition(STRING).encode())]
+    recs += [wr.channel_record(c, 1, f"/t{c}", "cdr", {}) for c in declared]
+    recs += [_message(1, t) for t in (1, 2, 3)]
+    f = tmp_path / "x.mcap"
+    _raw_mcap(f, recs, chunked)
+    res = reader.ScanResult()
+    assert sum(1 for _ in reader.scan(f, res)) == messages == res.messages
+    assert res.unknown_channel_messages == unknown
+    s = reader.summarize(f)
+    assert s.message_count == messages
+    assert any(f"{unknown} complete message(s) skipped" in n for n in s.notes) == bool(unknown)
+    _, rres = reader.recover(f, tmp_path / "fixed")
+    assert rres.unknown_channel_messages == unknown
+

@@ -129,6 +129,8 @@ class ScanResult:
     messages: int = 0
     truncated: bool = False
     bad_chunks: int = 0
+    #: complete messages whose channel was never declared (its Channel record was in a damaged part): not yielded
+    unknown_channel_messages: int = 0
     footer: bool = False
     rosbag2_metadata: str | None = None
 
@@ -193,7 +195,9 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
         elif op == w.OP_MESSAGE:
             cid, _seq, log, pub = struct.unpack_from("<HIQQ", body, 0)
             ch = res.channels.get(cid)
-            if ch is not None:
+            if ch is None:
+                res.unknown_channel_messages += 1
+            else:
                 res.messages += 1
                 yield BagMessage(ch, log, pub, bytes(body[22:]))
         elif op == w.OP_CHUNK and not inner:
@@ -337,6 +341,9 @@ def summarize(path: str | os.PathLike[str]) -> BagSummary:
             notes.append(f"{f.name}: {what} (not finalised); {res.messages} complete messages found by scanning"
                          + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "")
                          + "; `nerd_herd info --recover` rewrites it as a complete bag")
+            if res.unknown_channel_messages:
+                notes.append(f"{f.name}: {res.unknown_channel_messages} complete message(s) skipped: their "
+                             "channel's definition was in a damaged part of the file")
         for cid, ch in chans.items():
             t = topics.get(ch.topic)
             if t is None:
@@ -426,6 +433,7 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
             total.messages += res.messages
             total.truncated |= res.truncated
             total.bad_chunks += res.bad_chunks
+            total.unknown_channel_messages += res.unknown_channel_messages
             total.channels.update({len(total.channels) + k: v for k, v in res.channels.items()})
         out = bag.close()
     except BaseException:

@@ -4,7 +4,9 @@ The MCAP file is what rosbag2's MCAP storage plugin writes on Jazzy: profile
 ``ros2``, one schema per message type (encoding ``ros2msg``, the full
 definition text), one channel per topic (message encoding ``cdr``, metadata
 ``offered_qos_profiles`` and ``topic_type_hash``), messages in uncompressed
-chunks each followed by its message indexes, a ``rosbag2`` metadata record
+chunks each followed by its message indexes (every chunk starts each of its
+channels with that channel's Schema and Channel records, so chunks can be read
+on their own), a ``rosbag2`` metadata record
 carrying the serialised bag metadata, and a summary (schemas, channels,
 statistics, metadata index, chunk indexes, summary offsets) with a CRC.
 
@@ -147,6 +149,8 @@ class BagWriter:
         self.channels: dict[int, Channel] = {}
         self._channel_by_topic: dict[str, int] = {}
         self._schemas: dict[str, tuple[int, str, bytes]] = {}  # type -> (id, encoding, data)
+        self._schema_records: dict[int, bytes] = {}  # schema id -> its Schema record
+        self._channel_records: dict[int, bytes] = {}  # channel id -> its Channel record
         self.message_count = 0
         self.counts: dict[int, int] = {}
         self.start_time: int | None = None
@@ -210,12 +214,11 @@ class BagWriter:
             return self._channel_by_topic[topic]
         if self._error is not None:
             raise self._error
-        records = b""
         if msg_type not in self._schemas:
             sid = len(self._schemas) + 1
             data = definition.encode("utf-8")
             self._schemas[msg_type] = (sid, encoding, data)
-            records += schema_record(sid, msg_type, encoding, data)
+            self._schema_records[sid] = schema_record(sid, msg_type, encoding, data)
         sid = self._schemas[msg_type][0]
         cid = len(self.channels) + 1
         qos = list(offered_qos_profiles or [])
@@ -225,10 +228,24 @@ class BagWriter:
         self.channels[cid] = Channel(cid, topic, msg_type, sid, serialization_format, meta, info)
         self._channel_by_topic[topic] = cid
         self.counts[cid] = 0
-        # In the open chunk, so that every chunk on disk carries the definitions its messages need.
-        records += channel_record(cid, sid, topic, serialization_format, meta)
-        self._buf += records
+        self._channel_records[cid] = channel_record(cid, sid, topic, serialization_format, meta)
+        # In the open chunk, so that the topic is on disk (recoverable) even before its first message.
+        self._declare(cid)
         return cid
+
+    def _declare(self, cid: int) -> None:
+        """Put channel ``cid``'s Schema and Channel records into the open chunk unless already there.
+
+        Every chunk carries the definitions of the channels its messages use (as rosbag2's MCAP
+        writer does), so a damaged chunk loses only its own messages, not every later message
+        of the channels it happened to introduce.
+        """
+        sid = self.channels[cid].schema_id
+        if sid not in self._chunk_schemas:
+            self._chunk_schemas.add(sid)
+            self._buf += self._schema_records[sid]
+        self._chunk_channels.add(cid)
+        self._buf += self._channel_records[cid]
 
     def channel_id(self, topic: str) -> int | None:
         return self._channel_by_topic.get(topic)
@@ -243,11 +260,15 @@ class BagWriter:
         self._last_log = -1
         self._chunk_opened = time.monotonic()
         self._chunk_messages = 0
+        self._chunk_schemas: set[int] = set()  # schema / channel records already in the open chunk
+        self._chunk_channels: set[int] = set()
 
     def write(self, channel_id: int, log_time: int, publish_time: int, data: bytes) -> None:
         """Append one serialized message (times in ns since the epoch, or sim time)."""
         if self._error is not None:
             raise self._error
+        if channel_id not in self._chunk_channels:
+            self._declare(channel_id)
         buf = self._buf
         offset = len(buf)
         n = self.counts[channel_id] + 1

@@ -56,7 +56,9 @@ def run(args: argparse.Namespace) -> int:
             meta, res = reader.recover(path, out)
             state = "truncated" if res.truncated else ("finished" if res.footer else "unfinished")
             print(f"recovered {meta.message_count} messages on {len(meta.topics)} topics from {path} ({state}"
-                  + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "") + f") into {out}")
+                  + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "")
+                  + (f", {res.unknown_channel_messages} message(s) of undeclared channels skipped"
+                     if res.unknown_channel_messages else "") + f") into {out}")
             path = out
         s = reader.summarize(path)
     except (reader.BagReadError, BagError, OSError) as exc:
