@@ -457,3 +457,16 @@ def test_messages_of_undeclared_channels_are_counted_and_reported(tmp_path: Path
     _, rres = reader.recover(f, tmp_path / "fixed")
     assert rres.unknown_channel_messages == unknown
 
+
+@pytest.mark.parametrize("chunk", [0, 1, -1])
+def test_a_finished_bag_with_a_corrupt_chunk_is_an_error_naming_file_and_offset(tmp_path: Path, chunk: int) -> None:
+    write_bag(tmp_path / "b", n=300, chunk_size=4096)
+    src = tmp_path / "b" / "b_0.mcap"
+    bad = tmp_path / "bad.mcap"
+    off = _damage(src, bad, chunk)
+    assert sum(1 for _ in reader.iter_messages(src)) == 600  # the undamaged one still reads
+    with pytest.raises(reader.BagReadError) as e:
+        for _ in reader.iter_messages(bad):
+            pass
+    assert str(bad) in str(e.value) and f"offset {off}" in str(e.value) and "crc" in str(e.value).lower()
+

@@ -234,3 +234,25 @@ def test_view_command_writes_png_and_gif(tmp_path: Path, capsys: pytest.CaptureF
     assert (tmp_path / "run2_rtv.png").is_file()
     shutil.rmtree(bag)
     assert main(["view", str(bag)]) == 1
+
+
+@pytest.mark.parametrize("where", [0.0, 0.05, 0.5, 0.95, 1.0])
+def test_a_corrupt_chunk_is_skipped_and_said_so_not_decoded(tmp_path: Path, where: float) -> None:
+    from mcap.reader import make_reader
+
+    bag = write_bag(tmp_path / "dmg", chunk_size=4000)
+    f = bag / "dmg_0.mcap"
+    with open(f, "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    ci = chunks[int(where * (len(chunks) - 1))]
+    data = bytearray(f.read_bytes())
+    for i in range(ci.chunk_start_offset + ci.chunk_length // 2, ci.chunk_start_offset + ci.chunk_length // 2 + 10):
+        data[i] ^= 0xFF
+    f.write_bytes(bytes(data))
+    try:
+        gt = read_ground_truth(bag)
+    except BagError as exc:  # the damage hit what everything else needs: the error says where
+        assert f"damaged chunk at byte offset {ci.chunk_start_offset}" in str(exc)
+        return
+    assert any(f"skipped a damaged chunk at byte offset {ci.chunk_start_offset}" in n for n in gt.notes)
+    assert gt.run.n_frames <= T  # (a chunk may hold no poses)

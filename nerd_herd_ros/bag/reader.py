@@ -371,14 +371,44 @@ def iter_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
                 if want is None or m.channel.topic in want:
                     yield m
             continue
+        from mcap.exceptions import McapError
         from mcap.reader import make_reader
 
         chans = channels_of(summary)
         with open(f, "rb") as fh:
-            reader = make_reader(fh)
-            for _schema, ch, msg in reader.iter_messages(topics=None if want is None else sorted(want),
-                                                          log_time_order=True):
-                yield BagMessage(chans[ch.id], msg.log_time, msg.publish_time, msg.data)
+            reader = make_reader(fh, validate_crcs=True)
+            try:
+                for _schema, ch, msg in reader.iter_messages(topics=None if want is None else sorted(want),
+                                                              log_time_order=True):
+                    yield BagMessage(chans[ch.id], msg.log_time, msg.publish_time, msg.data)
+            except (McapError, ValueError, struct.error, EOFError, KeyError) as exc:
+                bad = _damaged_chunks(f, summary)
+                where = f" (chunk at byte offset {', '.join(map(str, bad))})" if bad else ""
+                raise BagReadError(f"{f}: damaged chunk{where}: {exc or type(exc).__name__}; "
+                                   "`nerd_herd info --recover` keeps the undamaged chunks") from exc
+
+
+def _damaged_chunks(path: Path, summary) -> list[int]:
+    """File offsets of the chunks (from the summary's chunk index) whose CRC or framing is wrong."""
+    bad = []
+    try:
+        with open(path, "rb") as fh:
+            for ci in summary.chunk_indexes:
+                fh.seek(ci.chunk_start_offset)
+                data = fh.read(ci.chunk_length)
+                try:
+                    op, _length = w._REC.unpack_from(data, 0)
+                    _s, _e, _usize, crc = struct.unpack_from("<QQQI", data, 9)
+                    comp, o = _read_str(data, 9 + 28)
+                    (rlen,) = struct.unpack_from("<Q", data, o)
+                    ok = op == w.OP_CHUNK and (comp or not crc or zlib.crc32(data[o + 8:o + 8 + rlen]) == crc)
+                except (struct.error, ValueError, UnicodeDecodeError):
+                    ok = False
+                if not ok:
+                    bad.append(ci.chunk_start_offset)
+    except OSError:
+        return bad
+    return bad
 
 
 def channels(path: str | os.PathLike[str]) -> dict[str, ChannelInfo]:

@@ -99,14 +99,16 @@ class _Reader:
 
     def messages(self, file: Path) -> Iterator[tuple[str, object, object, int]]:
         """``(topic, schema, channel, message)`` in file order for the wanted topics."""
-        from mcap.records import Channel, Footer, Message, Schema
-        from mcap.stream_reader import StreamReader
+        from mcap.records import Channel, Chunk, Footer, Message, Schema
+        from mcap.stream_reader import StreamReader, breakup_chunk
 
         schemas: dict[int, object] = {}
         channels: dict[int, object] = {}
         footer = False
+        lost = 0
         with open(file, "rb") as fh:
-            records = StreamReader(fh, record_size_limit=1 << 32).records
+            stream = StreamReader(fh, record_size_limit=1 << 32, emit_chunks=True)
+            records = stream.records
             while True:
                 try:
                     rec = next(records)
@@ -116,16 +118,33 @@ class _Reader:
                     self.truncated = True
                     self.errors.append(f"{file.name}: stopped at a damaged or cut-off record ({type(exc).__name__})")
                     break
-                if isinstance(rec, Message):
-                    ch = channels.get(rec.channel_id)
-                    if ch is not None and ch.topic in self.topics:  # type: ignore[attr-defined]
-                        yield ch.topic, schemas.get(ch.schema_id), ch, rec  # type: ignore[attr-defined]
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Footer):
-                    footer = True
+                inner = [rec]
+                if isinstance(rec, Chunk):
+                    try:  # chunk by chunk, CRC checked: a damaged chunk is skipped (and said so), not decoded
+                        inner = breakup_chunk(rec, validate_crc=True)
+                    except Exception as exc:  # noqa: BLE001 - CRC mismatch or garbled records
+                        end = stream._stream.count  # just past this chunk
+                        off = end - 9 - (40 + len(rec.compression.encode()) + len(rec.data))
+                        self.errors.append(f"{file.name}: skipped a damaged chunk at byte offset {off} "
+                                           f"({str(exc) or type(exc).__name__})")
+                        continue
+                for r in inner:
+                    if isinstance(r, Message):
+                        ch = channels.get(r.channel_id)
+                        if ch is None or ch.topic not in self.topics:  # type: ignore[attr-defined]
+                            continue
+                        if ch.schema_id and ch.schema_id not in schemas:  # type: ignore[attr-defined]
+                            lost += 1  # its schema was in a damaged chunk
+                            continue
+                        yield ch.topic, schemas.get(ch.schema_id), ch, r  # type: ignore[attr-defined]
+                    elif isinstance(r, Channel):
+                        channels[r.id] = r
+                    elif isinstance(r, Schema):
+                        schemas[r.id] = r
+                    elif isinstance(r, Footer):
+                        footer = True
+        if lost:
+            self.errors.append(f"{file.name}: {lost} message(s) skipped: their schema was in a damaged chunk")
         if not footer and not self.truncated:
             self.truncated = True
             self.errors.append(f"{file.name}: no footer (recorder did not finish the file)")
@@ -246,7 +265,8 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
     if not pose_t:
         seen = ", ".join(f"{t} {c}" for t, c in counts.items())
         raise BagError(f"{path}: no {GT_POSES} messages (ground-truth counts: {seen})"
-                       + ("; the file is truncated" if reader.truncated else ""))
+                       + ("; the file is truncated" if reader.truncated else "")
+                       + "".join(f"; {e}" for e in reader.errors if "damaged" in e))
 
     order = np.argsort(np.asarray(pose_t), kind="stable")
     times_abs = np.asarray(pose_t)[order]
