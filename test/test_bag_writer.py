@@ -470,3 +470,41 @@ def test_a_finished_bag_with_a_corrupt_chunk_is_an_error_naming_file_and_offset(
             pass
     assert str(bad) in str(e.value) and f"offset {off}" in str(e.value) and "crc" in str(e.value).lower()
 
+
+@pytest.mark.parametrize("claimed", [2**39, 2**40 - 1, 2**40, 2**63, "size+1", "size+100"])
+@pytest.mark.parametrize("op", ["chunk", "metadata"])
+def test_a_record_longer_than_the_file_is_truncation(tmp_path: Path, claimed: int | str, op: str) -> None:
+    from nerd_herd_ros.bag import writer as wr
+
+    w = write_bag(tmp_path / "b", n=20, chunk_size=1 << 20, close=False)
+    w.flush()
+    good = w.message_count
+    data = bytearray((tmp_path / "b" / "b_0.mcap").read_bytes())
+    w.close()
+    tail = b"\x00" * 60
+    length = len(tail) + int(claimed[5:]) if isinstance(claimed, str) else claimed
+    data += struct.pack("<BQ", wr.OP_CHUNK if op == "chunk" else wr.OP_METADATA, length) + tail
+    f = tmp_path / "huge.mcap"
+    f.write_bytes(bytes(data))
+    res = reader.ScanResult()
+    assert sum(1 for _ in reader.scan(f, res)) == good and res.truncated
+    assert reader.summarize(f).message_count == good
+    meta, _ = reader.recover(f, tmp_path / "fixed")
+    assert meta.message_count == good and reader.summarize(tmp_path / "fixed").complete
+
+
+def test_a_failed_recovery_leaves_no_output(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    write_bag(tmp_path / "b", n=20)
+
+    def broken(*_a, **_k):
+        raise OSError(errno.EIO, "Input/output error")
+        yield
+
+    monkeypatch.setattr(reader, "scan", broken)
+    for out in (tmp_path / "new", tmp_path / "empty"):
+        if out.name == "empty":
+            out.mkdir()
+        with pytest.raises(OSError):
+            reader.recover(tmp_path / "b", out)
+        assert not out.exists() if out.name == "new" else not any(out.iterdir())
+

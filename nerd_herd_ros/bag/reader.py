@@ -228,6 +228,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
         yield from records(data, partial)
 
     with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
         _check_magic(f, path)
         while True:
             head = f.read(9)
@@ -235,10 +236,9 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 res.truncated = True
                 return
             op, length = w._REC.unpack(head)
-            if length > 1 << 40:
-                res.truncated = True
-                return
-            body = f.read(length)
+            left = size - f.tell()
+            # A length beyond the end of the file is a cut-off (or damaged) record: read only what is there.
+            body = f.read(min(length, left))
             if len(body) < length:
                 res.truncated = True
                 if op == w.OP_CHUNK:
@@ -440,6 +440,7 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
     files, meta = bag_files(src)
     custom = dict(meta.custom_data) if meta else {}
     custom["recovered_from"] = str(Path(src))
+    created = not Path(dst).exists()
     bag = w.BagWriter(dst, chunk_size=4 << 20, chunk_interval=3600.0, custom_data=custom)
     total = ScanResult()
     try:
@@ -468,6 +469,17 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
         out = bag.close()
     except BaseException:
         bag.abort()
+        # Leave no half-written output behind (the source is untouched; the user can run again).
+        for p in (bag.path, bag.metadata_path.with_name("metadata.yaml.tmp"), bag.metadata_path):
+            try:
+                p.unlink(missing_ok=True)
+            except OSError:
+                pass
+        if created:
+            try:
+                Path(dst).rmdir()
+            except OSError:
+                pass
         raise
     assert out is not None
     return out, total
