@@ -508,3 +508,22 @@ def test_a_failed_recovery_leaves_no_output(tmp_path: Path, monkeypatch: pytest.
             reader.recover(tmp_path / "b", out)
         assert not out.exists() if out.name == "new" else not any(out.iterdir())
 
+
+@pytest.mark.parametrize("text", [
+    "rosbag2_bagfile_information:\n  version: 9\n  files: [\n",
+    "rosbag2_bagfile_information:\n  version: 9\n  topics_with_message_count: [1, 2]\n",
+    "rosbag2_bagfile_information:\n  version: 9\n  files: \"abc\"\n",
+    "rosbag2_bagfile_information:\n  version: 9\n  files: [{path: x, message_count: many}]\n",
+    "rosbag2_bagfile_information:\n  version: 9\n  custom_data: [1]\n",
+    "rosbag2_bagfile_information:\n  version: 9\n  starting_time: 5\n",
+    "rosbag2_bagfile_information: [1]\n",
+    "- 1\n",
+    "\tkey: value\n",
+])
+def test_a_damaged_metadata_yaml_is_an_error_naming_it(tmp_path: Path, text: str) -> None:
+    bag = tmp_path / "b"
+    write_bag(bag, n=5)
+    (bag / "metadata.yaml").write_text(text)
+    for call in (reader.summarize, reader.channels, lambda p: list(reader.iter_messages(p))):
+        with pytest.raises(reader.BagReadError, match="metadata.yaml"):
+            call(bag)

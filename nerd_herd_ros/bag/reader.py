@@ -17,6 +17,8 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
+
 from nerd_herd_ros.bag import writer as w
 from nerd_herd_ros.bag.metadata import BagMetadata, load_qos
 
@@ -100,8 +102,11 @@ def bag_files(path: str | os.PathLike[str]) -> tuple[list[Path], BagMetadata | N
     if mfile.is_file():
         try:
             meta = BagMetadata.from_yaml(mfile.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise BagReadError(f"cannot read {mfile}: {exc}") from exc
+        except (OSError, ValueError, yaml.YAMLError) as exc:
+            raise BagReadError(f"cannot read {mfile}: {' '.join(str(exc).split())}") from exc
+        except (TypeError, AttributeError, KeyError) as exc:  # valid YAML, wrong structure
+            raise BagReadError(f"cannot read {mfile}: not a rosbag2 metadata document "
+                               f"({type(exc).__name__}: {exc})") from exc
     if meta is not None and meta.files:
         files = [p / f.path for f in meta.files]
         missing = [f for f in files if not f.is_file()]
