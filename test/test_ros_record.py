@@ -394,3 +394,30 @@ def test_play_republishes_raw_with_clock(ros, executor, tmp_path: Path) -> None:
         player_node.destroy_node()
     # The command itself (nobody listening): plays the whole bag fast and reports it.
     assert cli.main(["play", str(bag), "--rate", "100", "--delay", "0"]) == 0
+
+
+@pytest.mark.parametrize(("flag", "value"), [
+    ("--chunk-interval", "nan"), ("--chunk-interval", "inf"), ("--chunk-interval", "0"), ("--chunk-interval", "-1"),
+    ("--duration", "nan"), ("--duration", "inf"), ("--duration", "0"), ("--duration", "x"),
+    ("--discovery-period", "0"), ("--discovery-period", "nan"), ("--discovery-period", "-0.5"),
+    ("--chunk-size", "0"), ("--chunk-size", "-5"), ("--chunk-size", "1.5"), ("--chunk-size", "nan"),
+])
+def test_record_flags_must_be_finite_and_in_range(flag: str, value: str, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """Checked while parsing (no ROS started): exit 2, the message names the flag."""
+    from nerd_herd_ros import cli
+
+    with pytest.raises(SystemExit) as e:
+        cli.main(["record", "-o", str(tmp_path / "bag"), "--wall-time", "-q", f"{flag}={value}"])
+    assert e.value.code == 2
+    assert flag in capsys.readouterr().err
+    assert not (tmp_path / "bag").exists()
+
+
+@pytest.mark.parametrize(("chunk_size", "chunk_interval"), [(0, 1.0), (1, float("nan")), (1, float("inf")),
+                                                            (1, 0.0), (-1, 1.0)])
+def test_bag_writer_rejects_bad_chunking(tmp_path: Path, chunk_size: int, chunk_interval: float) -> None:
+    from nerd_herd_ros.bag.writer import BagWriter
+
+    with pytest.raises(ValueError, match="chunk"):
+        BagWriter(tmp_path / "b", chunk_size=chunk_size, chunk_interval=chunk_interval)

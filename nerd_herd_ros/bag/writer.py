@@ -30,6 +30,7 @@ Not thread-safe: callers serialise calls (the recorder holds a lock).
 from __future__ import annotations
 
 import errno as _errno
+import math
 import os
 import struct
 import time
@@ -129,8 +130,8 @@ class BagWriter:
                  custom_data: dict[str, str] | None = None, ros_distro: str = ROS_DISTRO,
                  library: str = LIBRARY) -> None:
         self.dir = Path(out_dir)
-        if chunk_size <= 0 or chunk_interval <= 0:
-            raise ValueError("chunk_size and chunk_interval must be positive")
+        if not (chunk_size > 0 and chunk_interval > 0) or not math.isfinite(chunk_interval):
+            raise ValueError("chunk_size and chunk_interval must be positive (and chunk_interval finite)")
         self.chunk_size = int(chunk_size)
         self.chunk_interval = float(chunk_interval)
         self.fsync = fsync
