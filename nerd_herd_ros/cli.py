@@ -12,6 +12,8 @@ import argparse
 import importlib
 import sys
 
+from nerd_herd_ros.bag.reader import BagReadError
+from nerd_herd_ros.bag.writer import BagError
 from nerd_herd_ros.params import ConfigError
 
 #: Subcommand name -> module, in the order ``--help`` lists them.
@@ -50,6 +52,19 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"nerd_herd {args.command}: interrupted", file=sys.stderr)
         return 130
+    except (BagError, BagReadError) as exc:  # the message names the bag / file
+        print(f"nerd_herd {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # an unwritable output path, a full disk, ...
+        print(f"nerd_herd {args.command}: {_os_error(exc)}", file=sys.stderr)
+        return 1
+
+
+def _os_error(exc: OSError) -> str:
+    """One line naming the file: ``/proc/nope/x.png: No such file or directory``."""
+    if exc.filename is not None and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return str(exc) or type(exc).__name__
 
 
 if __name__ == "__main__":

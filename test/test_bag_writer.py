@@ -527,3 +527,28 @@ def test_a_damaged_metadata_yaml_is_an_error_naming_it(tmp_path: Path, text: str
     for call in (reader.summarize, reader.channels, lambda p: list(reader.iter_messages(p))):
         with pytest.raises(reader.BagReadError, match="metadata.yaml"):
             call(bag)
+
+
+@pytest.mark.parametrize(("exc", "code", "words"), [
+    (BagError("cannot create bag directory /tmp/x/bag: exists and is not empty", "/tmp/x/bag"), 1,
+     ["/tmp/x/bag", "not empty"]),
+    (reader.BagReadError("/tmp/x.mcap: damaged chunk (chunk at byte offset 53)"), 1, ["/tmp/x.mcap", "offset 53"]),
+    (FileNotFoundError(errno.ENOENT, "No such file or directory", "/proc/nope/x.png"), 1,
+     ["/proc/nope/x.png", "No such file"]),
+    (PermissionError(errno.EACCES, "Permission denied"), 1, ["Permission denied"]),
+    (OSError("disk on fire"), 1, ["disk on fire"]),
+    (KeyboardInterrupt(), 130, ["interrupted"]),
+])
+def test_cli_turns_bag_and_os_errors_into_one_line(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+                                                   exc: BaseException, code: int, words: list[str]) -> None:
+    from nerd_herd_ros import cli
+    from nerd_herd_ros.commands import info
+
+    def boom(_args) -> int:
+        raise exc
+
+    monkeypatch.setattr(info, "run", boom)
+    assert cli.main(["info", "somewhere"]) == code
+    err = capsys.readouterr().err
+    assert err.startswith("nerd_herd info: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert all(w in err for w in words), err

@@ -256,3 +256,14 @@ def test_a_corrupt_chunk_is_skipped_and_said_so_not_decoded(tmp_path: Path, wher
         return
     assert any(f"skipped a damaged chunk at byte offset {ci.chunk_start_offset}" in n for n in gt.notes)
     assert gt.run.n_frames <= T  # (a chunk may hold no poses)
+
+
+@pytest.mark.parametrize("out", ["/proc/nope/x", "/proc/x"])
+def test_view_into_an_unwritable_place_is_one_line_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                         out: str) -> None:
+    from nerd_herd_ros.cli import main
+
+    bag = write_bag(tmp_path / "run3")
+    assert main(["view", str(bag), "-o", out, "--max-frames", "1", "--dpi", "30"]) == 1
+    err = capsys.readouterr().err
+    assert "/proc/" in err and err.count("\n") == 1
