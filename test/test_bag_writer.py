@@ -552,3 +552,30 @@ def test_cli_turns_bag_and_os_errors_into_one_line(monkeypatch: pytest.MonkeyPat
     err = capsys.readouterr().err
     assert err.startswith("nerd_herd info: ") and err.count("\n") == 1 and "Traceback" not in err
     assert all(w in err for w in words), err
+
+
+@pytest.mark.parametrize(("argv", "out"), [
+    (["info", "{bag}", "--recover"], "crashed_recovered"),
+    (["info", "--recover", "{bag}"], "crashed_recovered"),
+    (["info", "{bag}", "--recover", "{tmp}/elsewhere"], "elsewhere"),
+    (["info", "--recover", "{tmp}/elsewhere", "{bag}"], "elsewhere"),
+])
+def test_info_recover_parses_unambiguously(tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str],
+                                           out: str) -> None:
+    from nerd_herd_ros import cli
+
+    w = write_bag(tmp_path / "live", n=300, chunk_size=4096, close=False)
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    w.close()
+    argv = [a.format(bag=crashed.parent, tmp=tmp_path) for a in argv]
+    assert cli.main(argv) == 0
+    assert f"into {tmp_path / out}" in capsys.readouterr().out
+    assert reader.summarize(tmp_path / out).complete
+    assert not (tmp_path / "crashed" / "crashed_recovered").exists()
+
+
+def test_info_without_a_bag_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros import cli
+
+    assert cli.main(["info"]) == 2
+    assert "bag" in capsys.readouterr().err

@@ -16,10 +16,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "info", help="summarise a bag: duration, topics, types, counts, rates, size",
         description="Summarise a bag directory (metadata.yaml + .mcap) or a bare .mcap file, finished or "
         "truncated by a crash. Reads the files with the mcap library only: no ROS needed.")
-    p.add_argument("bag", help="bag directory or .mcap file")
+    p.add_argument("bag", nargs="?", help="bag directory or .mcap file")
     p.add_argument("--recover", nargs="?", const="", metavar="OUT",
                    help="rewrite every complete message of a truncated bag into a new, finished bag OUT "
-                   "(default: BAG_recovered)")
+                   "(default: BAG_recovered; `info --recover BAG` recovers BAG into BAG_recovered)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -45,6 +45,11 @@ def run(args: argparse.Namespace) -> int:
     from nerd_herd_ros.bag import reader
     from nerd_herd_ros.bag.writer import BagError
 
+    if args.bag is None:
+        if not args.recover:
+            print("nerd_herd info: a bag (directory or .mcap file) is required", file=sys.stderr)
+            return 2
+        args.bag, args.recover = args.recover, ""  # `info --recover BAG`: BAG is the bag, not the output
     path = Path(args.bag)
     try:
         if args.recover is not None:
