@@ -3,30 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
-
-def _positive_float(text: str) -> float:
-    """argparse type: a finite number > 0 (argparse names the flag in its error, exit 2)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
-
-
-def _positive_int(text: str) -> int:
-    """argparse type: a whole number >= 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return v
+from nerd_herd_ros.commands.argtypes import positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,18 +23,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--topics", nargs="+", metavar="PATTERN", help="topics to record (replaces the default set)")
     p.add_argument("-a", "--all", action="store_true", help="record every topic of the graph")
     p.add_argument("--exclude", nargs="+", default=[], metavar="PATTERN", help="topics not to record")
-    p.add_argument("--duration", type=_positive_float, metavar="SIM_SECONDS",
+    p.add_argument("--duration", type=positive_float, metavar="SIM_SECONDS",
                    help="stop after this much simulated time (as /clock advances; wall time without /clock)")
     clock = p.add_mutually_exclusive_group()
     clock.add_argument("--use-sim-time", dest="sim_time", action="store_const", const=True, default=None,
                        help="stamp receive (log) times with /clock time (default: if /clock is published)")
     clock.add_argument("--wall-time", dest="sim_time", action="store_const", const=False,
                        help="stamp receive (log) times with the system clock")
-    p.add_argument("--chunk-size", type=_positive_int, default=1 << 20, metavar="BYTES",
+    p.add_argument("--chunk-size", type=positive_int, default=1 << 20, metavar="BYTES",
                    help="chunk size (default 1 MiB)")
-    p.add_argument("--chunk-interval", type=_positive_float, default=1.0, metavar="SECONDS",
+    p.add_argument("--chunk-interval", type=positive_float, default=1.0, metavar="SECONDS",
                    help="write the open chunk at least this often (default 1 s): what a crash can lose")
-    p.add_argument("--discovery-period", type=_positive_float, default=0.5, metavar="SECONDS",
+    p.add_argument("--discovery-period", type=positive_float, default=0.5, metavar="SECONDS",
                    help="how often to look for new topics (default 0.5 s)")
     p.add_argument("--fsync", action="store_true", help="fsync every chunk (survives power loss; slower)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress line")

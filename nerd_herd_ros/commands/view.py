@@ -3,42 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
-
-def _positive(text: str) -> float:
-    """argparse type: a finite number above zero."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}")
-    return value
-
-
-def _finite(text: str) -> float:
-    """argparse type: a finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    """argparse type: an integer of at least 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {text!r}")
-    return value
+from nerd_herd_ros.commands.argtypes import finite_float, positive_float, positive_int
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -54,16 +22,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output path without extension (default: BAG_rtv beside the bag)")
     p.add_argument("--gif", action="store_true", help="also write OUT.gif, an animation of the run")
     p.add_argument("--mp4", action="store_true", help="also write OUT.mp4 (skipped when ffmpeg is missing)")
-    p.add_argument("--fps", type=_positive, default=10.0, help="animation frames per second (default 10)")
-    p.add_argument("--max-frames", type=_positive_int, default=120,
+    p.add_argument("--fps", type=positive_float, default=10.0, help="animation frames per second (default 10)")
+    p.add_argument("--max-frames", type=positive_int, default=120,
                    help="at most this many animation frames, evenly spread over the run (default 120)")
-    p.add_argument("--start", type=_finite, default=None, metavar="S", help="first second of the run to draw")
-    p.add_argument("--end", type=_finite, default=None, metavar="S", help="last second of the run to draw")
-    p.add_argument("--dpi", type=_positive, default=120.0, help="PNG resolution (default 120; animations use 2/3)")
-    p.add_argument("--width", type=_positive, default=6.0, help="figure width in inches (default 6)")
+    p.add_argument("--start", type=finite_float, default=None, metavar="S", help="first second of the run to draw")
+    p.add_argument("--end", type=finite_float, default=None, metavar="S", help="last second of the run to draw")
+    p.add_argument("--dpi", type=positive_float, default=120.0, help="PNG resolution (default 120; animations use 2/3)")
+    p.add_argument("--width", type=positive_float, default=6.0, help="figure width in inches (default 6)")
     p.add_argument("--trail-color", choices=("grey", "robot"), default="grey",
                    help="time trails in grey (as the thesis) or one colour per robot")
-    p.add_argument("--trail", type=_positive, default=None, metavar="S",
+    p.add_argument("--trail", type=positive_float, default=None, metavar="S",
                    help="keep only the last S seconds of each time trail (default: the whole run)")
     p.add_argument("--no-state", action="store_true", help="no bounding box around robots carrying a puck")
     p.add_argument("--title", default=None, help="text at the top left (default: the bag's name)")
