@@ -179,9 +179,11 @@ BAD_FILES: list[tuple[str, Callable[[], bytes], type[LearnerFileError], str]] = 
     ("negative", lambda: forged(set_path("payload", "visits", 0, value=-3)), CorruptLearnerFile, "negative"),
     ("float count", lambda: forged(set_path("payload", "selections", 0, 0, value=1.5)), CorruptLearnerFile, "integer"),
     # numbers json parses but a float or an int64 cannot hold, and nesting too deep to parse
-    ("overflowing number", lambda: overflowing_number(), CorruptLearnerFile, "not a valid learner file"),
+    ("overflowing number", lambda: overflowing_number(), CorruptLearnerFile, "5e999 is too large for a float"),
     ("huge count", lambda: forged(set_path("payload", "visits", 0, value=10**30)), CorruptLearnerFile,
-     "not a valid learner file"),
+     "visits: a number too large"),
+    ("huge table value", lambda: forged(set_path("payload", "table", 0, 0, value=10**400)), CorruptLearnerFile,
+     "table: a number too large"),
     ("deep nesting", lambda: b'{"format": "x", "payload": ' + b"[" * 100_000 + b"]" * 100_000 + b"}",
      CorruptLearnerFile, "not a valid learner file"),
     (

@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -105,6 +106,13 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"non-finite number {name} in file")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 5e999: json reads it as infinity
+        raise ValueError(f"number {text} is too large for a float")
+    return value
+
+
 def _numbers(path: Path, name: str, value: Any, shape: tuple[int, ...], integer: bool) -> np.ndarray:
     def walk(v: Any, depth: int) -> Any:
         if depth == len(shape):
@@ -118,7 +126,10 @@ def _numbers(path: Path, name: str, value: Any, shape: tuple[int, ...], integer:
             raise ShapeMismatch(path, f"{name}: expected shape {shape}, found {got} at depth {depth}")
         return [walk(x, depth + 1) for x in v]
 
-    arr = np.asarray(walk(value, 0), dtype=np.int64 if integer else np.float64)
+    try:
+        arr = np.asarray(walk(value, 0), dtype=np.int64 if integer else np.float64)
+    except OverflowError as exc:  # an integer beyond int64 (or, for the table, beyond a float)
+        raise CorruptLearnerFile(path, f"{name}: a number too large ({exc})") from exc
     if not integer and not np.isfinite(arr).all():
         raise CorruptLearnerFile(path, f"{name}: contains non-finite values")
     if integer and (arr < 0).any():
@@ -129,25 +140,15 @@ def _numbers(path: Path, name: str, value: Any, shape: tuple[int, ...], integer:
 def decode(data: bytes, path: str | os.PathLike[str] = "<memory>", strategy: str | None = None) -> RobotSnapshot:
     """Parse and check file contents; ``strategy`` is the one the caller expects.
 
-    Every problem with the contents is a :class:`LearnerFileError`: a number
-    too large for a float (``5e999`` parses as infinity) or a count too large
-    for an integer, or JSON nested too deeply to parse, is a corrupt file, not
-    a crash of the caller.
+    Every problem with the contents is a :class:`LearnerFileError`, including
+    a number too large for a float (``5e999``), a count too large for an
+    integer and JSON nested too deeply to parse.
     """
     p = Path(path)
     try:
-        return _decode(data, p, strategy)
-    except LearnerFileError:
-        raise
-    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
-        raise CorruptLearnerFile(p, f"not a valid learner file ({type(exc).__name__}: {exc})") from exc
-
-
-def _decode(data: bytes, p: Path, strategy: str | None) -> RobotSnapshot:
-    try:
-        doc = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise CorruptLearnerFile(p, f"not a valid learner file (truncated or damaged JSON: {exc})") from exc
+        doc = json.loads(data.decode("utf-8"), parse_constant=_reject_constant, parse_float=_finite_float)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise CorruptLearnerFile(p, f"not a valid learner file (truncated or damaged JSON: {exc!r})") from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise CorruptLearnerFile(p, f"not a learner table file (missing format {FORMAT!r})")
     version = doc.get("version")
