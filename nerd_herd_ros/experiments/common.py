@@ -47,14 +47,28 @@ def group_count(xy: np.ndarray, link: float) -> int:
     """Number of groups of robots connected by true centre distances below ``link``.
 
     The connected components of the graph whose edges join robots closer than
-    ``link`` (a chain of close neighbours is one group).
+    ``link`` (a chain of close neighbours is one group).  A depth-first
+    search in numpy: for the few to few dozen robots of an experiment it is
+    several times cheaper than scipy's ``connected_components``, and the
+    aggregation trial calls it every tick.
     """
-    from scipy.sparse.csgraph import connected_components
-
     n = np.asarray(xy).shape[0]
     if n <= 1:
         return n
-    return int(connected_components(distances(xy) < link, directed=False)[0])
+    adj = distances(xy) < link
+    seen = np.zeros(n, dtype=bool)
+    groups = 0
+    for s in range(n):
+        if seen[s]:
+            continue
+        groups += 1
+        stack = [s]
+        seen[s] = True
+        while stack:
+            nxt = np.flatnonzero(adj[stack.pop()] & ~seen)
+            seen[nxt] = True
+            stack.extend(nxt.tolist())
+    return groups
 
 
 def plt() -> Any:
