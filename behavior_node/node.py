@@ -114,18 +114,14 @@ class BehaviorNode(Node):
         self.ir_stamp = -math.inf
         self.pose = np.full((1, 3), np.nan)
         self.pose_t = np.full(1, np.nan)
-        self.pose_new = False
-        self.rx: list[np.ndarray] = []
         self.fresh_ir = self.fresh_sw = False
         self.last_tick = -math.inf
         self.last_sensor_time = -math.inf
         self.stopped_stale = False
         self.rejected = {"ir": 0, "switches": 0, "position": 0, "radio": 0, "selected": 0}
         self.ticks = 0
-        self._behavior = ""
-        self._conditions: int | None = None
-        self._grip_sent: bool | None = None
-        self._last_progress = -math.inf
+        self._packets_before = (0, 0)  # radio packets accepted, rejected by controllers replaced after clock jumps
+        self._fresh_state()
         self._now = seconds_reader(self.get_clock())
         self.watch = self.create_timer(0.1, self._check_stale)
         self.get_logger().info(f"robot {rid}: task {self.task}")
@@ -229,17 +225,28 @@ class BehaviorNode(Node):
         self.get_logger().warning(
             f"sensor time went backwards from {self.last_tick:.3f} s to {stamp:.3f} s: restarting the controller "
             f"({self.clock_jumps} clock jumps so far)")
+        accepted, rejected = self._packets()
+        self._packets_before = (accepted, rejected)
         self.ctrl = make_controller(self.task, 1, [self.robot_id], self.params, self._rng)
         if self._selected is not None:
             self.ctrl.select(np.array([self._selected]))
-        self.pose[:] = np.nan  # a fix stamped in the old time base would lie in the new one's future
+        self._fresh_state()
+
+    def _fresh_state(self) -> None:
+        """What the node keeps in the controller's time base: set at start-up and after a clock jump."""
+        self.pose[:] = np.nan  # after a jump, a fix stamped in the old time base would lie in the future
         self.pose_t[:] = np.nan
         self.pose_new = False
-        self.rx = []
+        self.rx: list[np.ndarray] = []
         self._last_progress = -math.inf
         self._behavior = ""
-        self._conditions = None
-        self._grip_sent = None
+        self._conditions: int | None = None
+        self._grip_sent: bool | None = None
+
+    def _packets(self) -> tuple[int, int]:
+        """Radio packets accepted and rejected since the node started (over every controller it ran)."""
+        st = self.ctrl.state
+        return (self._packets_before[0] + int(st.accepted_packets), self._packets_before[1] + int(st.rejected_packets))
 
     def _publish_introspection(self, t: float) -> None:
         name = self.ctrl.active_behavior[0]
@@ -274,9 +281,9 @@ class BehaviorNode(Node):
             self.pub_cmd.publish(convert.twist_stamped(to_time(now), "base_link", 0.0, 0.0))
 
     def summary(self) -> str:
-        st = self.ctrl.state
+        accepted, rejected = self._packets()
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
-                f"{st.accepted_packets} rejected {st.rejected_packets}, dropped messages {self.rejected}, "
+                f"{accepted} rejected {rejected}, dropped messages {self.rejected}, "
                 f"{self.clock_jumps} clock jumps")
 
 

@@ -141,16 +141,24 @@ def _sensor_tick(node, t: float) -> None:
 
 
 def test_time_going_backwards_restarts_the_controller_and_keeps_the_selection(ros) -> None:
+    import numpy as np
     from std_msgs.msg import String
 
     from behavior_node.node import BehaviorNode
+    from nerd_herd_ros.radio import PACKET_LEN
+    from nerd_herd_ros.ros import convert
 
     node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "learned"}))
     try:
         node._on_selected(String(data="homing"))
+        garbled = np.random.default_rng(1).integers(0, 256, 3 * PACKET_LEN, dtype=np.uint8).tobytes()
         for k in range(50):
+            if k % 10 == 0:
+                node._on_rx(convert.bytes_msg(garbled))  # three packets that fail their CRC
             _sensor_tick(node, 100.0 + 0.1 * k)
         assert node.ticks == 50 and node.clock_jumps == 0
+        rejected = node._packets()[1]
+        assert rejected == 15
         _sensor_tick(node, 104.9)  # the same stamp again (a re-sent tick) is not answered twice
         _sensor_tick(node, 104.5)  # nor a late one
         assert node.ticks == 50 and node.clock_jumps == 0
@@ -161,6 +169,7 @@ def test_time_going_backwards_restarts_the_controller_and_keeps_the_selection(ro
         assert node.ctrl is not old and node.ctrl.state.t == pytest.approx(1.9)  # a controller in the new time base
         assert node.ctrl.state.counters.clock_faults == 0
         assert node.ctrl._external[0].selected.tolist() == [1]  # the learner's homing (index 1), kept
+        assert node._packets()[1] == rejected and f"rejected {rejected}," in node.summary()  # totals survive
     finally:
         node.destroy_node()
 
