@@ -95,7 +95,7 @@ class SimNode(Node):
         self.finished: Future = Future()
         self._gt_every = max(1, int(round(1.0 / (self.gt_rate * self.dt))))
         self._status_every = max(1, int(round(1.0 / self.dt)))
-        self._last_stats = (0, 0)
+        self._last_clamped = 0
         self.started_wall = time.monotonic()
         self.static_markers = markers.arena_markers(self.cfg, FRAME)
         self._publish(obs)
@@ -219,14 +219,12 @@ class SimNode(Node):
             self.finished.set_result(self.sim.t)
 
     def _report_rejections(self) -> None:
-        st = self.sim.command_stats
-        now = (st.non_finite, st.clamped)  # the node drops non-finite cmd_vel itself (_on_cmd); a tick's clamps
-        if now != self._last_stats:
-            self.get_logger().warning(
-                f"commands: {self.rejected_commands + st.non_finite} non-finite dropped, {st.clamped} ticks' "
-                f"commands clamped to the limits so far",
-                throttle_duration_sec=5.0)
-            self._last_stats = now
+        """Log the simulator's clamping (counted per tick and robot); non-finite cmd_vel never reaches it."""
+        clamped = self.sim.command_stats.clamped
+        if clamped != self._last_clamped:
+            self.get_logger().warning(f"commands: {clamped} robot-ticks clamped to the speed limits so far",
+                                      throttle_duration_sec=5.0)
+            self._last_clamped = clamped
 
     # -- publishing ---------------------------------------------------------------------------------
     def _publish(self, obs: Observation) -> None:
@@ -291,7 +289,7 @@ class SimNode(Node):
             "robot_collisions": str(gt.robot_collisions),
             "wall_contacts": str(gt.wall_contacts),
             "fallen": str(int(gt.fallen.sum())),
-            "commands_non_finite": str(self.rejected_commands + st.non_finite),
+            "commands_non_finite": str(self.rejected_commands),
             "commands_clamped": str(st.clamped),
             "radio_tx_rejected": str(self.rejected_packets),
             "radio_copies_sent": str(med.sent),
@@ -316,7 +314,7 @@ class SimNode(Node):
         gt = self.sim.ground_truth()
         return (f"sim_node: {gt.t:.1f} s simulated, {int(gt.delivered.sum())} pucks delivered, "
                 f"{gt.robot_collisions} robot collisions, {self.lockstep_timeouts} lockstep timeouts, "
-                f"{self.rejected_commands + self.sim.command_stats.non_finite} non-finite commands dropped, "
+                f"{self.rejected_commands} non-finite commands dropped, "
                 f"{self.rejected_packets} radio packets rejected")
 
 
