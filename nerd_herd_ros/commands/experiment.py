@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 
+from nerd_herd_ros.commands.argtypes import positive_int
+
 
 def _option(text: str) -> tuple[str, object]:
     key, sep, value = text.partition("=")
@@ -37,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--robots", type=int, default=None, help="robots per trial (default: the protocol's)")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per trial")
     p.add_argument("--seed", type=int, default=0, help="seed of the run's SeedSequence (default 0)")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default 2; 1 runs in this process)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="worker processes (default 2; 1 runs in this process)")
     p.add_argument("--set", dest="options", type=_option, action="append", default=[], metavar="KEY=VALUE",
                    help="experiment-specific option, e.g. --set arena=4.5 (repeatable; 'list' shows them)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -59,9 +62,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}: {exp.title}\n    default: {pr.trials} trials per cell, {pr.robots} robots, "
                   f"{pr.duration:g} s" + (f"; options: {opts}" if opts else ""))
         return 0
-    if args.jobs is not None and args.jobs < 1:
-        print("nerd_herd experiment: --jobs must be at least 1", file=sys.stderr)
-        return 2
     names = registry.names() if args.name == "all" else [args.name]
     try:
         experiments = [registry.get(n) for n in names]

@@ -51,12 +51,6 @@ def run(args: argparse.Namespace) -> int:
     from nerd_herd_ros.viz.animate import render_run
     from nerd_herd_ros.viz.bagread import BagError, read_ground_truth
 
-    if args.max_frames < 1:
-        print("nerd_herd view: --max-frames must be at least 1", file=sys.stderr)
-        return 2
-    if args.fps <= 0:
-        print("nerd_herd view: --fps must be positive", file=sys.stderr)
-        return 2
     try:
         import mcap_ros2.decoder  # noqa: F401
     except ImportError:
