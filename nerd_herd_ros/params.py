@@ -131,7 +131,9 @@ def check_number(path: str, value: Any, kind: type, md: Mapping[str, Any]) -> An
     return value
 
 
-def _convert(path: str, value: Any, tp: Any, md: Mapping[str, Any]) -> Any:
+def convert_value(path: str, value: Any, tp: Any, md: Mapping[str, Any]) -> Any:
+    """``value`` checked as a field of type ``tp`` (bool, int, float, str or ``list[...]``) with the
+    field metadata ``md`` (``low``, ``high``, ``choices``, ``length_multiple``); raises ConfigError."""
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{path}: expected true or false, got {value!r}")
@@ -149,7 +151,7 @@ def _convert(path: str, value: Any, tp: Any, md: Mapping[str, Any]) -> Any:
         (inner,) = typing.get_args(tp)
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{path}: expected a list, got {value!r}")
-        items = [_convert(f"{path}[{k}]", v, inner, md) for k, v in enumerate(value)]
+        items = [convert_value(f"{path}[{k}]", v, inner, md) for k, v in enumerate(value)]
         multiple = md.get("length_multiple")
         if multiple and len(items) % multiple:
             raise ConfigError(f"{path}: length {len(items)} is not a multiple of {multiple}")
@@ -177,7 +179,7 @@ def build(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
         if dataclasses.is_dataclass(tp):
             kwargs[f.name] = build(tp, data.get(f.name), path + ".")
         elif f.name in data:
-            kwargs[f.name] = _convert(path, data[f.name], tp, f.metadata)
+            kwargs[f.name] = convert_value(path, data[f.name], tp, f.metadata)
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
     if check is not None:

@@ -92,20 +92,12 @@ def checked_option(path: str, value: Any, default: Any) -> Any:
     the kind of the default's first item; a mapping for a mapping whose values are of the
     kind of the default's value of the same key.  Numbers anywhere must be finite.
     """
-    from nerd_herd_ros.params import check_number
+    from nerd_herd_ros.params import convert_value
 
     if default is None:
         return _finite(path, value)
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"{path}: expected true or false, got {value!r}")
-        return value
-    if isinstance(default, (int, float)):
-        return check_number(path, value, int if isinstance(default, int) else float, {})
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ValueError(f"{path}: expected a string, got {value!r}")
-        return value
+    if isinstance(default, (bool, int, float, str)):  # ConfigError is a ValueError
+        return convert_value(path, value, type(default), {})
     if isinstance(default, (list, tuple)):
         if not isinstance(value, (list, tuple)):
             raise ValueError(f"{path}: expected a list like {list(default)!r}, got {value!r}")

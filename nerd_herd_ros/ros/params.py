@@ -19,7 +19,7 @@ from typing import Any, TypeVar
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 
-from nerd_herd_ros.params import ConfigError, LeafSpec, build, check_number, leaf_specs, unflatten
+from nerd_herd_ros.params import ConfigError, LeafSpec, build, convert_value, leaf_specs, unflatten
 
 T = TypeVar("T")
 
@@ -67,24 +67,13 @@ def check_value(name: str, value: Any, default: Any, low: float | None = None, h
                 choices: tuple[str, ...] | None = None) -> Any:
     """``value`` checked against the type of ``default``, the range and the choices; raises ConfigError.
 
-    Numbers follow :func:`nerd_herd_ros.params.check_number` (the rules of
-    every config file): an integer may stand for a float (a params file's
-    ``rate: 5``), a float with an integral value for an integer.  Range checks
+    The rules of every config file (:func:`nerd_herd_ros.params.convert_value`):
+    an integer may stand for a float (a params file's ``rate: 5``), a float
+    with an integral value for an integer.  Range checks
     apply whatever type rclpy stored (it checks a float parameter's range only
     when the value is a float).
     """
-    kind = type(default)
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true or false, got {value!r}")
-        return value
-    if kind is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
-        if choices is not None and value not in choices:
-            raise ConfigError(f"{name}: {value!r} is not one of {', '.join(choices)}")
-        return value
-    return check_number(name, value, kind, {"low": low, "high": high})
+    return convert_value(name, value, type(default), {"low": low, "high": high, "choices": choices})
 
 
 def declare_value(node: Node, name: str, default: Any, description: str, *,
