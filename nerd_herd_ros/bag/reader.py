@@ -445,7 +445,6 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
     files, meta = bag_files(src)
     custom = dict(meta.custom_data) if meta else {}
     custom["recovered_from"] = str(Path(src))
-    created = not Path(dst).exists()
     bag = w.BagWriter(dst, chunk_size=4 << 20, chunk_interval=3600.0, custom_data=custom)
     total = ScanResult()
     try:
@@ -473,18 +472,7 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
             total.channels.update({len(total.channels) + k: v for k, v in res.channels.items()})
         out = bag.close()
     except BaseException:
-        bag.abort()
-        # Leave no half-written output behind (the source is untouched; the user can run again).
-        for p in (bag.path, bag.metadata_path.with_name("metadata.yaml.tmp"), bag.metadata_path):
-            try:
-                p.unlink(missing_ok=True)
-            except OSError:
-                pass
-        if created:
-            try:
-                Path(dst).rmdir()
-            except OSError:
-                pass
+        bag.discard()  # no half-written output (the source is untouched; the user can run again)
         raise
     assert out is not None
     return out, total

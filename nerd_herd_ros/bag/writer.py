@@ -29,6 +29,7 @@ Not thread-safe: callers serialise calls (the recorder holds a lock).
 
 from __future__ import annotations
 
+import contextlib
 import errno as _errno
 import math
 import os
@@ -137,6 +138,7 @@ class BagWriter:
         self.fsync = fsync
         self.custom_data = dict(custom_data or {})
         self.ros_distro = ros_distro
+        self._made_dir = False  # _prepare_dir created self.dir (discard removes it again)
         self._prepare_dir()
         self.path = self.dir / f"{self.dir.name}_0.mcap"
         self.metadata_path = self.dir / "metadata.yaml"
@@ -173,6 +175,7 @@ class BagWriter:
                     raise BagError(f"cannot create bag directory {d}: exists and is not empty", d, _errno.EEXIST)
             else:
                 d.mkdir(parents=True)
+                self._made_dir = True
             if not os.access(d, os.W_OK | os.X_OK):
                 raise BagError(f"cannot write to bag directory {d}: permission denied", d, _errno.EACCES)
         except OSError as exc:
@@ -394,7 +397,7 @@ class BagWriter:
             self._file.close()
         except OSError as exc:
             raise self._fail(exc, "close") from exc
-        tmp = self.metadata_path.with_name("metadata.yaml.tmp")
+        tmp = self._metadata_tmp
         try:
             tmp.write_text(meta.yaml(), encoding="utf-8")
             os.replace(tmp, self.metadata_path)
@@ -450,6 +453,21 @@ class BagWriter:
             self._file.close()
         except OSError:
             pass
+
+    @property
+    def _metadata_tmp(self) -> Path:
+        return self.metadata_path.with_name("metadata.yaml.tmp")
+
+    def discard(self) -> None:
+        """Release the file and remove everything this writer created (its files, and its directory if it
+        made it): for output that must not be left half-written, such as a failed recovery."""
+        self.abort()
+        for p in (self.path, self._metadata_tmp, self.metadata_path):
+            with contextlib.suppress(OSError):
+                p.unlink(missing_ok=True)
+        if self._made_dir:
+            with contextlib.suppress(OSError):
+                self.dir.rmdir()
 
     def __enter__(self) -> BagWriter:
         return self
