@@ -134,6 +134,8 @@ class ScanResult:
     messages: int = 0
     truncated: bool = False
     bad_chunks: int = 0
+    #: file offsets of the damaged (top-level) records counted in bad_chunks
+    bad_chunk_offsets: list[int] = field(default_factory=list)
     #: complete messages whose channel was never declared (its Channel record was in a damaged part): not yielded
     unknown_channel_messages: int = 0
     footer: bool = False
@@ -170,6 +172,11 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
     res = result if result is not None else ScanResult()
     path = Path(path)
     schemas: dict[int, tuple[str, str, str]] = {}
+    here = [0]  # file offset of the top-level record being read
+
+    def damaged() -> None:
+        res.bad_chunks += 1
+        res.bad_chunk_offsets.append(here[0])
 
     def records(buf: bytes | memoryview, partial: bool) -> Iterator[BagMessage]:
         o, n = 0, len(buf)
@@ -178,7 +185,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
             body_start = o + 9
             if body_start + length > n:
                 if not partial:
-                    res.bad_chunks += 1
+                    damaged()
                 return
             yield from handle(op, memoryview(buf)[body_start:body_start + length], inner=True)
             o = body_start + length
@@ -225,10 +232,10 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 return
             data = _decompress(comp, bytes(data), usize)
             if data is None:
-                res.bad_chunks += 1
+                damaged()
                 return
         elif not partial and crc and zlib.crc32(data) != crc:
-            res.bad_chunks += 1
+            damaged()
             return
         yield from records(data, partial)
 
@@ -236,6 +243,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
         size = os.fstat(f.fileno()).st_size
         _check_magic(f, path)
         while True:
+            here[0] = f.tell()
             head = f.read(9)
             if len(head) < 9:
                 res.truncated = True
@@ -260,7 +268,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
             try:
                 yield from handle(op, memoryview(body), inner=False)
             except (struct.error, ValueError, UnicodeDecodeError):
-                res.bad_chunks += 1
+                damaged()
 
 
 def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
@@ -387,33 +395,13 @@ def iter_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
                                                               log_time_order=True):
                     yield BagMessage(chans[ch.id], msg.log_time, msg.publish_time, msg.data)
             except (McapError, ValueError, struct.error, EOFError, KeyError) as exc:
-                bad = _damaged_chunks(f, summary)
+                scanned = ScanResult()
+                for _ in scan(f, scanned):  # find which chunks are damaged (this error path only)
+                    pass
+                bad = scanned.bad_chunk_offsets
                 where = f" (chunk at byte offset {', '.join(map(str, bad))})" if bad else ""
                 raise BagReadError(f"{f}: damaged chunk{where}: {exc or type(exc).__name__}; "
                                    "`nerd_herd info --recover` keeps the undamaged chunks") from exc
-
-
-def _damaged_chunks(path: Path, summary) -> list[int]:
-    """File offsets of the chunks (from the summary's chunk index) whose CRC or framing is wrong."""
-    bad = []
-    try:
-        with open(path, "rb") as fh:
-            for ci in summary.chunk_indexes:
-                fh.seek(ci.chunk_start_offset)
-                data = fh.read(ci.chunk_length)
-                try:
-                    op, _length = w._REC.unpack_from(data, 0)
-                    _s, _e, _usize, crc = struct.unpack_from("<QQQI", data, 9)
-                    comp, o = _read_str(data, 9 + 28)
-                    (rlen,) = struct.unpack_from("<Q", data, o)
-                    ok = op == w.OP_CHUNK and (comp or not crc or zlib.crc32(data[o + 8:o + 8 + rlen]) == crc)
-                except (struct.error, ValueError, UnicodeDecodeError):
-                    ok = False
-                if not ok:
-                    bad.append(ci.chunk_start_offset)
-    except OSError:
-        return bad
-    return bad
 
 
 def channels(path: str | os.PathLike[str]) -> dict[str, ChannelInfo]:
