@@ -437,6 +437,39 @@ def _message(cid: int, t: int) -> bytes:
     return wr._record(wr.OP_MESSAGE, struct.pack("<HIQQ", cid, 1, t, t) + string_cdr("x"))
 
 
+@pytest.mark.parametrize(("compression", "damage"), [
+    ("zstd", None), ("lz4", None), ("zstd", "crc"), ("lz4", "crc"), ("zstd", "size"), ("lz4", "size")])
+def test_a_compressed_chunk_is_crc_checked_after_decompression(tmp_path: Path, compression: str,
+                                                                damage: str | None) -> None:
+    """Other recorders compress their chunks (rosbag2 and mcap_ros2 default to zstd); the CRC is of the records."""
+    from nerd_herd_ros.bag import writer as wr
+
+    pytest.importorskip("zstandard" if compression == "zstd" else "lz4")
+    recs = b"".join([wr.schema_record(1, STRING, "ros2msg", definition(STRING).encode()),
+                     wr.channel_record(1, 1, "/t", "cdr", {})] + [_message(1, t) for t in (1, 2, 3)])
+    if compression == "zstd":
+        import zstandard
+
+        packed = zstandard.ZstdCompressor().compress(recs)
+    else:
+        import lz4.frame
+
+        packed = lz4.frame.compress(recs)
+    crc = zlib.crc32(recs) ^ (1 if damage == "crc" else 0)
+    usize = len(recs) + (1 if damage == "size" else 0)
+    head = struct.pack("<QQQI", 1, 3, usize, crc) + wr._str(compression) + wr._U64.pack(len(packed))
+    f = tmp_path / "z.mcap"
+    f.write_bytes(wr.MAGIC + wr._record(wr.OP_HEADER, wr._str("ros2") + wr._str("t"))
+                  + wr._record(wr.OP_CHUNK, head + packed))
+    res = reader.ScanResult()
+    got = [m.data for m in reader.scan(f, res)]
+    if damage is None:
+        assert len(got) == res.messages == 3 and res.bad_chunks == 0
+    else:  # none of a damaged chunk's messages is yielded; the chunk is counted, at its offset
+        assert got == [] and res.messages == 0
+        assert res.bad_chunks == 1 and res.bad_chunk_offsets == [len(wr.MAGIC) + 9 + 4 + 4 + 4 + 1]
+
+
 @pytest.mark.parametrize(("declared", "chunked", "messages", "unknown"), [
     ((1,), False, 3, 0), ((1,), True, 3, 0), ((), False, 0, 3), ((), True, 0, 3), ((2,), True, 0, 3)])
 def test_messages_of_undeclared_channels_are_counted_and_reported(tmp_path: Path, declared: tuple[int, ...],

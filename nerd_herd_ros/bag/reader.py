@@ -231,10 +231,10 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
             if partial:
                 return
             data = _decompress(comp, bytes(data), usize)
-            if data is None:
+            if data is None or len(data) != usize:
                 damaged()
                 return
-        elif not partial and crc and zlib.crc32(data) != crc:
+        if not partial and crc and zlib.crc32(data) != crc:  # the CRC is of the uncompressed records
             damaged()
             return
         yield from records(data, partial)
