@@ -96,56 +96,51 @@ class _Reader:
     topics: frozenset[str]
     truncated: bool = False
     errors: list[str] = field(default_factory=list)
+    _ids: int = 0  # schema ids handed out: unique over all files (mcap_ros2 caches decoders by schema id)
 
-    def messages(self, file: Path) -> Iterator[tuple[str, object, object, int]]:
-        """``(topic, schema, channel, message)`` in file order for the wanted topics."""
-        from mcap.records import Channel, Chunk, Footer, Message, Schema
-        from mcap.stream_reader import StreamReader, breakup_chunk
+    def messages(self, file: Path) -> Iterator[tuple[str, object, object, bytes]]:
+        """``(topic, schema, channel, data)`` in file order for the wanted topics.
 
-        schemas: dict[int, object] = {}
-        channels: dict[int, object] = {}
-        footer = False
+        The walk is :func:`nerd_herd_ros.bag.reader.scan`: chunk CRCs checked, a
+        damaged chunk skipped (and named here), a cut-off tail tolerated.
+        ``schema`` and ``channel`` are mcap records, what ``mcap_ros2``'s
+        decoders take.
+        """
+        from mcap.records import Channel, Schema
+
+        from nerd_herd_ros.bag.reader import BagReadError, ScanResult, scan
+
+        res = ScanResult()
+        records: dict[int, tuple[Schema, Channel]] = {}
         lost = 0
-        with open(file, "rb") as fh:
-            stream = StreamReader(fh, record_size_limit=1 << 32, emit_chunks=True)
-            records = stream.records
-            while True:
-                try:
-                    rec = next(records)
-                except StopIteration:
-                    break
-                except Exception as exc:  # noqa: BLE001 - a cut-off file ends in any of several errors
-                    self.truncated = True
-                    self.errors.append(f"{file.name}: stopped at a damaged or cut-off record ({type(exc).__name__})")
-                    break
-                inner = [rec]
-                if isinstance(rec, Chunk):
-                    try:  # chunk by chunk, CRC checked: a damaged chunk is skipped (and said so), not decoded
-                        inner = breakup_chunk(rec, validate_crc=True)
-                    except Exception as exc:  # noqa: BLE001 - CRC mismatch or garbled records
-                        end = stream._stream.count  # just past this chunk
-                        off = end - 9 - (40 + len(rec.compression.encode()) + len(rec.data))
-                        self.errors.append(f"{file.name}: skipped a damaged chunk at byte offset {off} "
-                                           f"({str(exc) or type(exc).__name__})")
-                        continue
-                for r in inner:
-                    if isinstance(r, Message):
-                        ch = channels.get(r.channel_id)
-                        if ch is None or ch.topic not in self.topics:  # type: ignore[attr-defined]
-                            continue
-                        if ch.schema_id and ch.schema_id not in schemas:  # type: ignore[attr-defined]
-                            lost += 1  # its schema was in a damaged chunk
-                            continue
-                        yield ch.topic, schemas.get(ch.schema_id), ch, r  # type: ignore[attr-defined]
-                    elif isinstance(r, Channel):
-                        channels[r.id] = r
-                    elif isinstance(r, Schema):
-                        schemas[r.id] = r
-                    elif isinstance(r, Footer):
-                        footer = True
+        try:
+            for m in scan(file, res):
+                ch = m.channel
+                if ch.topic not in self.topics:
+                    continue
+                if not ch.schema_encoding:
+                    lost += 1  # its schema was in a damaged chunk
+                    continue
+                rec = records.get(ch.id)
+                if rec is None:
+                    self._ids += 1
+                    schema = Schema(id=self._ids, name=ch.type, encoding=ch.schema_encoding, data=ch.schema.encode())
+                    rec = records[ch.id] = (schema, Channel(id=ch.id, schema_id=self._ids, topic=ch.topic,
+                                                            message_encoding=ch.message_encoding,
+                                                            metadata=dict(ch.metadata)))
+                yield ch.topic, rec[0], rec[1], m.data
+        except (BagReadError, OSError) as exc:
+            self.truncated = True
+            self.errors.append(f"{file.name}: stopped at a damaged or cut-off record ({exc})")
+        self.errors += [f"{file.name}: skipped a damaged chunk at byte offset {off}" for off in res.bad_chunk_offsets]
+        lost += res.unknown_channel_messages
         if lost:
-            self.errors.append(f"{file.name}: {lost} message(s) skipped: their schema was in a damaged chunk")
-        if not footer and not self.truncated:
+            self.errors.append(f"{file.name}: {lost} message(s) skipped: their schema or channel was in a damaged "
+                               "chunk")
+        if res.truncated:
+            self.truncated = True
+            self.errors.append(f"{file.name}: stopped at a cut-off record (recorder did not finish the file)")
+        elif not res.footer:
             self.truncated = True
             self.errors.append(f"{file.name}: no footer (recorder did not finish the file)")
 
@@ -232,7 +227,7 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
                 raise BagError(f"{channel.topic}: cannot decode encoding {channel.message_encoding!r} "  # type: ignore[attr-defined]
                                f"with schema {getattr(schema, 'encoding', None)!r} (need cdr + ros2msg)")
             decoders[key] = fn
-        return fn(message.data)  # type: ignore[operator,attr-defined]
+        return fn(message)  # type: ignore[operator]
 
     for file in files:
         for topic, schema, channel, message in reader.messages(file):
