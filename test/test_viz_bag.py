@@ -88,18 +88,23 @@ def markers_msg(t: float, pose: np.ndarray, pucks: np.ndarray) -> dict:
     return {"markers": ms}
 
 
-def write_bag(directory: Path, *, chunk_size: int = 1 << 20, with_markers: bool = True) -> Path:
-    """A rosbag2-style directory with ground truth at 2 Hz, status at 1 Hz and a noise topic."""
+def write_bag(directory: Path, *, chunk_size: int = 1 << 20, with_markers: bool = True,
+              frames: range = range(T), index: int = 0, reverse_schemas: bool = False) -> Path:
+    """A rosbag2-style directory with ground truth at 2 Hz, status at 1 Hz and a noise topic.
+
+    ``frames``/``index`` write part of the run as file ``<name>_<index>.mcap`` of a split bag;
+    ``reverse_schemas`` registers the message types in the opposite order (other schema ids).
+    """
     t, poses, pucks, carrier = truth()
-    directory.mkdir(parents=True)
-    path = directory / f"{directory.name}_0.mcap"
+    directory.mkdir(parents=True, exist_ok=index > 0)
+    path = directory / f"{directory.name}_{index}.mcap"
+    types = ["geometry_msgs/msg/PoseArray", "visualization_msgs/msg/MarkerArray",
+             "diagnostic_msgs/msg/DiagnosticArray", "rosgraph_msgs/msg/Clock"]
     with open(path, "wb") as fh:
         w = Ros2Writer(fh, chunk_size=chunk_size)
-        s_pa = w.register_msgdef("geometry_msgs/msg/PoseArray", msgdef("geometry_msgs/msg/PoseArray"))
-        s_ma = w.register_msgdef("visualization_msgs/msg/MarkerArray", msgdef("visualization_msgs/msg/MarkerArray"))
-        s_da = w.register_msgdef("diagnostic_msgs/msg/DiagnosticArray", msgdef("diagnostic_msgs/msg/DiagnosticArray"))
-        s_ck = w.register_msgdef("rosgraph_msgs/msg/Clock", msgdef("rosgraph_msgs/msg/Clock"))
-        for k in range(T):
+        ids = {name: w.register_msgdef(name, msgdef(name)) for name in (types[::-1] if reverse_schemas else types)}
+        s_pa, s_ma, s_da, s_ck = (ids[name] for name in types)
+        for k in frames:
             ns = int(round(t[k] * 1e9))
             st = _stamp(t[k])
             w.write_message("/clock", s_ck, {"clock": st}, log_time=ns)
@@ -122,11 +127,25 @@ def write_bag(directory: Path, *, chunk_size: int = 1 << 20, with_markers: bool 
                                            {"key": "pucks_delivered", "value": str(k // 10)}]}],
                 }, log_time=ns)
         w.finish()
+    names = "".join(f"    - {directory.name}_{i}.mcap\n" for i in range(index + 1))
     (directory / "metadata.yaml").write_text(
         "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
-        f"  relative_file_paths:\n    - {path.name}\n"
+        f"  relative_file_paths:\n{names}"
     )
     return directory
+
+
+def test_a_split_bag_whose_files_number_their_schemas_differently(tmp_path: Path) -> None:
+    half = T // 2
+    write_bag(tmp_path / "split", frames=range(half))
+    bag = write_bag(tmp_path / "split", frames=range(half, T), index=1, reverse_schemas=True)
+    gt = read_ground_truth(bag)
+    t, poses, _pucks, _carrier = truth()
+    assert len(gt.files) == 2 and not gt.truncated
+    np.testing.assert_allclose(gt.run.times, t)
+    np.testing.assert_allclose(gt.run.poses[:, :, :2], poses[:, :, :2])
+    times, delivered = gt.status_series("pucks_delivered")
+    assert delivered == [str(k // 10) for k in range(0, T, 2)]
 
 
 def test_reads_the_arrays_back(tmp_path: Path) -> None:
