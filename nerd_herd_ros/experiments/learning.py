@@ -81,6 +81,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "learner": {},  # LearnerParams overrides, e.g. --set 'learner={credit: run}' (ablations)
     "behavior": {},  # BehaviorParams overrides, e.g. --set 'behavior={conditions.intruder_hysteresis: 0.2}'
     "world": {},  # SimConfig overrides, e.g. --set 'world={radio.position_noise: 0.0}' (diagnostics, robustness)
+    "policies": [],  # fixed policies run on each trial's world (section 8.4), e.g. --set 'policies=[table_8_1]'
 }
 
 
@@ -205,10 +206,14 @@ class LearningExperiment(Experiment):
 
     # ------------------------------------------------------------------ cells
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
+        from .learning_policies import check_names
+
         cells: list[dict[str, Any]] = [{"strategy": s} for s in STRATEGIES]
         k = int(protocol.options.get("scaling", 0) or 0)
         if k > 0 and k != protocol.robots:
             cells += [{"strategy": s, "robots": k} for s in STRATEGIES]
+        if check_names(protocol.options.get("policies") or []):
+            cells.append({"strategy": "fixed"})
         return cells
 
     # ------------------------------------------------------------------ trial
@@ -222,6 +227,8 @@ class LearningExperiment(Experiment):
         from nerd_herd_ros.sim.config import SimConfig
         from nerd_herd_ros.sim.simulator import Simulator
 
+        if config["strategy"] == "fixed":
+            return self._fixed_policies(config, seed)
         n = int(config["robots"])
         start = _start_mode(config, seed)
         cfg = build(SimConfig, world_config(config, start))
@@ -306,6 +313,34 @@ class LearningExperiment(Experiment):
             "curve": curve,
             "optimal": OPTIMAL_POLICY.tolist(),
         }
+
+    def _fixed_policies(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
+        """Every policy of ``config["policies"]`` in turn on this trial's world (:mod:`.learning_policies`)."""
+        from nerd_herd_ros import rng as rngmod
+        from nerd_herd_ros.behaviors.controller import make_controller
+        from nerd_herd_ros.behaviors.params import BehaviorParams
+        from nerd_herd_ros.params import build
+        from nerd_herd_ros.sim.config import SimConfig
+        from nerd_herd_ros.sim.simulator import Simulator
+
+        from .learning_policies import check_names, policy_table, run_policy
+
+        n = int(config["robots"])
+        start = _start_mode(config, seed)
+        cfg = build(SimConfig, world_config(config, start))
+        bparams = build(BehaviorParams, behavior_config(config))
+        ticks = int(round(float(config["duration"]) / cfg.dt))
+        every = max(1, int(round(float(config["sample"]) / cfg.dt)))
+        out: dict[str, Any] = {"start_mode": start}
+        for name in check_names(config["policies"]):
+            streams = rngmod.streams(seed)
+            sim = Simulator(cfg)
+            obs = sim.reset(seed)
+            ctl = make_controller("learned", n, params=bparams, rng=streams["controllers"])
+            metrics = run_policy(sim, ctl, obs, policy_table(name), ticks, every, float(config["home"]),
+                                 bparams.home.margin, bparams.conditions.intruder_radius)
+            out.update({f"{name}_{k}": v for k, v in metrics.items()})
+        return out
 
     # ---------------------------------------------------------------- analyse
     def analyse(self, rows: list[dict[str, Any]], protocol: Protocol, out_dir: Path) -> Analysis:

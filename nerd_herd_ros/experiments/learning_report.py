@@ -294,6 +294,7 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
     from nerd_herd_ros.learning import LearnerParams
 
     from .learning import STRATEGIES, STRATEGY_LABELS, TARGET_PROGRESS, THESIS_FIGURES
+    from .learning_policies import policies_text
 
     main_n = protocol.robots
     scale_n = int(protocol.options.get("scaling", 0) or 0)
@@ -390,6 +391,9 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
     timing = _timing(by, main_n)
     body = _section(exp, protocol, strategies, summ, tests, ordered, ordered_sig, target_met, per, groups,
                     scaling, ex_md, ex_info, ex_strategy, rows, qp)
+    fixed_head, fixed_md = policies_text([r for r in rows if r["strategy"] == "fixed"], main, STRATEGY_LABELS)
+    if fixed_md:
+        body += "\n" + "\n".join(fixed_md) + "\n"
     body += "\n" + timing_text(timing) + "\n"
     headline = {
         "robots": main_n,
@@ -412,6 +416,8 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
         "example_table": ex_info,
         "timing": timing,
     }
+    if fixed_head:
+        headline["fixed_policies"] = fixed_head
     return Analysis(headline=headline, verdict=verdict, section=body, figures=figures, printed=printed,
                     files=["table_8_4.md", "per_condition.md"])
 
