@@ -111,7 +111,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(GT_STATUS, "diagnostic_msgs/msg/DiagnosticArray", "sim->tools", "reliable, depth 10", "1 Hz", "-",
           "Counters: pucks delivered per robot, collisions, rejected commands and packets, radio statistics.",
           per_robot=False),
-    Topic(GT_MARKERS, "visualization_msgs/msg/MarkerArray", "sim->tools", "reliable, depth 1",
+    Topic(GT_MARKERS, "visualization_msgs/msg/MarkerArray", "sim->tools", LATCHED_QOS,
           "ground_truth_rate", "arena", "Arena, home, obstacles, robots and pucks for RViz / Foxglove.",
           per_robot=False),
 )
