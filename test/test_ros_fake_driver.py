@@ -73,17 +73,11 @@ def _make_driver(ns: str, side: str, neighbour: tuple[int, float, float] | None 
         def answered(self, stamp) -> tuple[int, int] | None:
             """The sensor stamp a command's stamp echoes, or None.
 
-            behavior_node echoes the stamp through a float of seconds, which is exact for simulation time but
-            rounds a wall-clock stamp (about 1.8e9 s) by up to a few hundred nanoseconds: match within 1 us.
+            behavior_node echoes the ir message's stamp itself, so even a wall-clock stamp (about 1.8e9 s)
+            comes back to the nanosecond.
             """
             key = (stamp.sec, stamp.nanosec)
-            if key in self.sent:
-                return key
-            ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-            for k in reversed(self.sent):
-                if abs(k[0] * 1_000_000_000 + k[1] - ns) < 1000:
-                    return k
-            return None
+            return key if key in self.sent else None
 
         def _on_cmd(self, msg: TwistStamped) -> None:
             key = self.answered(msg.header.stamp)
