@@ -51,7 +51,8 @@ COMMAND_QOS = "reliable, depth 10"
 LATCHED_QOS = "reliable, transient local, depth 1"
 
 TOPICS: tuple[Topic, ...] = (
-    Topic(IR, "sensor_msgs/msg/LaserScan", "robot->controller", SENSOR_QOS, "sensors.rate (10 Hz)", "base_link",
+    Topic(IR, "sensor_msgs/msg/LaserScan", "robot->controller", SENSOR_QOS, "sensors.rate (10 Hz)",
+          "robot_<i>/base_link from sim_node (adapter_node: its ir_frame, base_link)",
           "The two forward IRs at the fork tips as a 2-beam scan: ranges[0] = right, ranges[1] = left (angle_min "
           "-angle_max, increment 2*angle_max), metres, +inf = nothing within range_max. IR cannot tell robots from "
           "walls."),
