@@ -23,8 +23,8 @@ topics sim_node would publish, so the controllers cannot tell the difference:
                           (from the laser, metres; 0 = never) in the front-left
                           quadrant [0, 90 deg] / front-right [-90, 0) deg:
                           TurtleBot3 has no bumpers
-  bump_rear_left / _right the same in the rear-left (90, 180] / rear-right
-                          [-180, -90) quadrant
+  bump_rear_left / _right the same in the rear-left (90, 180) / rear-right
+                          [-180, -90) quadrant (180 = -180 deg)
   fork_tip_left / _right  0: no fork
   beam_jaw / beam_throat  0; with ``gripper_state_topic`` (std_msgs/Bool) both
                           equal the gripper state (a held puck breaks both beams)
