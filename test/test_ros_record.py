@@ -187,6 +187,48 @@ def test_sim_node_and_recorder_in_one_executor(ros, executor, tmp_path: Path) ->
     assert len(msgs["/ground_truth/poses"][-1][1].poses) == 3
 
 
+
+def test_latched_message_before_the_first_clock_gets_sim_time_not_zero(ros, executor, tmp_path: Path) -> None:
+    """A recorder joining a running sim-time graph: a latched, unstamped message (a behavior name) delivered
+    before the first /clock is logged at the first clock reading, not at 0 (which made the bag start at 0)."""
+    from rclpy.node import Node
+    from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from nerd_herd_ros.ros.recorder import Recorder
+    from nerd_herd_ros.ros.stamps import to_time
+
+    pub_node = Node("latched_before_clock")
+    executor.add_node(pub_node)
+    latched = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
+                         durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+    pub_behavior = pub_node.create_publisher(String, "/latched_t/behavior", latched)
+    pub_clock = pub_node.create_publisher(Clock, "/clock", QoSProfile(depth=1,
+                                                                      reliability=QoSReliabilityPolicy.RELIABLE))
+    pub_behavior.publish(String(data="homing"))
+    # chunk_interval bounds how long a message waits for the first time reading: long, for a loaded machine.
+    rec = Recorder.in_executor(executor, tmp_path / "late", include=("/latched_t/**", "/clock"),
+                               discovery_period=0.05, chunk_interval=10.0)
+    rec.start()
+    # The latched message arrives as soon as the recorder subscribes; /clock starts only afterwards.
+    assert _spin_until(executor, lambda: rec.received.get("/latched_t/behavior", 0) == 1 and "/clock" in rec.topics,
+                       20.0), rec.received
+    t = 100.0
+    end = time.monotonic() + 20.0
+    while (rec.received.get("/clock", 0) < 5) and time.monotonic() < end:
+        pub_clock.publish(Clock(clock=to_time(t)))
+        t += 0.1
+        _spin_until(executor, lambda: False, 0.02)
+    meta = rec.stop()
+    assert meta is not None and rec.received["/clock"] >= 5
+    msgs = _bag_messages(tmp_path / "late")
+    (log_time, msg), = msgs["/latched_t/behavior"]
+    assert msg.data == "homing"
+    assert log_time >= 100 * 10**9, log_time
+    assert meta.starting_time_ns >= 100 * 10**9, meta.starting_time_ns
+
+
 # -- the command as a process -------------------------------------------------------------------------------
 def _record_process(out: Path, topic: str) -> subprocess.Popen[str]:
     env = dict(os.environ, PYTHONPATH=str(REPO))

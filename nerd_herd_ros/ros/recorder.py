@@ -20,6 +20,10 @@ busy executor does not lose messages.  Per message the callback takes the
 receive time from the node's clock (sim time when the node uses sim time),
 reads the header stamp straight out of the CDR bytes for stamped types
 (``publish_time``; the receive time for others), and appends to the open chunk.
+On sim time, an unstamped message that arrives before time has started (a
+latched topic delivered on subscription, before the first /clock) is held and
+logged at the first time reading rather than at 0 (held at most
+``chunk_interval`` seconds, then written at 0).
 
 Patterns: ``*`` matches within one name segment, ``**`` across segments,
 ``?`` one character; a pattern without wildcards is an exact topic name.
@@ -225,6 +229,10 @@ class Recorder:
         self.types: dict[str, str] = {}
         self.first_clock_ns: int | None = None
         self.last_clock_ns: int | None = None
+        #: Unstamped messages that arrived while sim time had not started (the clock read 0 and no /clock was
+        #: recorded yet), e.g. latched topics delivered on subscription: (channel, data, wall time received).
+        #: They are written with the first time reading (see :meth:`_write_held`).
+        self._held: list[tuple[int, bytes, float]] = []
         self._lock = threading.Lock()
         self._active = False
         self._stopped = False
@@ -286,6 +294,10 @@ class Recorder:
             self.node.destroy_subscription(sub)
         with self._lock:
             if self.writer is not None:
+                try:
+                    self._write_held(0)  # sim time never started: as received, at 0
+                except BagError as exc:
+                    self.error = self.error or exc
                 if self.writer.error is not None and self.error is None:
                     self.error = self.writer.error
                 try:
@@ -432,6 +444,8 @@ class Recorder:
         clock_now = handle.get_now if handle is not None and hasattr(handle, "get_now") else self._clock.now
         received = self.received
         le_unpack, be_unpack = _LE.unpack_from, _BE.unpack_from
+        held = self._held
+        clock = self._clock
 
         def on_message(data: bytes) -> None:
             now = clock_now().nanoseconds
@@ -451,6 +465,14 @@ class Recorder:
             with lock:
                 if self._active:
                     try:
+                        if held and (now or is_clock):
+                            self._write_held(now)
+                        if now == 0 and not stamped and self.first_clock_ns is None \
+                                and getattr(clock, "ros_time_is_active", False):
+                            # Sim time has not started (e.g. a latched message delivered on subscription before
+                            # the first /clock): 0 is no receive time; hold it for the first time reading.
+                            held.append((cid, data, time.monotonic()))
+                            return
                         write(cid, now, pub, data)
                     except BagError as exc:
                         self._failed(exc)
@@ -466,10 +488,21 @@ class Recorder:
             if self.on_error is not None:
                 self.on_error(exc)
 
+    def _write_held(self, t_ns: int) -> None:
+        """Called with the lock held: write the held messages with log and publish time ``t_ns``."""
+        if not self._held or self.writer is None:
+            return
+        held = list(self._held)
+        self._held.clear()
+        for cid, data, _ in held:
+            self.writer.write(cid, t_ns, t_ns, data)
+
     def _flush_due(self) -> None:
         with self._lock:
             if self._active and self.writer is not None:
                 try:
+                    if self._held and time.monotonic() - self._held[0][2] > self.chunk_interval:
+                        self._write_held(0)  # no time reading came: do not keep them out of the bag longer
                     self.writer.flush_due()
                 except BagError as exc:
                     self._failed(exc)
