@@ -1,4 +1,5 @@
-"""The fleet runner in one process: a short recorded lockstep run, timed from the first to the last tick."""
+"""The fleet runner: a short recorded lockstep run in one process, timed from the first to the last tick;
+a multi-process run's summary."""
 
 from __future__ import annotations
 
@@ -36,3 +37,37 @@ def test_one_process_fleet_records_every_tick(ros, tmp_path: Path, executor: str
             seen[msg.topic].add(msg.publish_time)
     for name in names:
         assert len(seen[name]) == ticks, name
+
+
+def test_multi_process_fleet_summary_covers_the_whole_run(ros, tmp_path: Path, monkeypatch) -> None:
+    """--processes multi: the robots (whose first commands start a lockstep run) are spawned only once the
+    fleet monitor hears sim_node, so even a run shorter than DDS discovery is summarised (it used to report
+    'simulated 0.0 s' now and then)."""
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros import fleet as rf
+
+    monitors: list[rf.FleetMonitor] = []
+
+    class Monitor(rf.FleetMonitor):
+        def __init__(self, n: int) -> None:
+            super().__init__(n)
+            monitors.append(self)
+
+    matched_at_spawn: list[bool] = []
+    spawn = rf._spawn
+
+    def spawn_and_note(package: str, *args, **kwargs):
+        if package != "sim_node":
+            matched_at_spawn.append(monitors[-1].hears_simulator())
+        return spawn(package, *args, **kwargs)
+
+    monkeypatch.setattr(rf, "FleetMonitor", Monitor)
+    monkeypatch.setattr(rf, "_spawn", spawn_and_note)
+    duration = 3.0
+    ff = load_fleet(None, {"robots": 2, "duration": duration, "processes": "multi"})
+    result = rf.Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
+
+    assert not result.failures and not result.interrupted, result.failures
+    assert matched_at_spawn == [True, True]
+    assert result.sim_time == pytest.approx(duration)
+    assert result.status.get("sim_time") is not None

@@ -41,6 +41,8 @@ from nerd_herd_ros import topics
 from nerd_herd_ros.fleet import FleetFile
 from nerd_herd_ros.params import flatten
 
+#: Multi-process fleets: longest wait (s) for the monitor to match sim_node before the robots are started.
+MONITOR_MATCH_TIMEOUT = 10.0
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -102,11 +104,15 @@ class FleetMonitor(Node):
         self.current = [""] * n
         self.time_in: dict[str, float] = defaultdict(float)
         self._last_t = 0.0
-        self.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
-        self.create_subscription(DiagnosticArray, topics.GT_STATUS, self._on_status, 10)
+        self._clock_sub = self.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
+        self._status_sub = self.create_subscription(DiagnosticArray, topics.GT_STATUS, self._on_status, 10)
         for i in range(n):
             self.create_subscription(String, topics.robot_topic(i, topics.BEHAVIOR),
                                      lambda msg, i=i: self._on_behavior(i, msg), LATCHED)
+
+    def hears_simulator(self) -> bool:
+        """Whether the /clock and status subscriptions have matched sim_node's publishers."""
+        return self._clock_sub.get_publisher_count() > 0 and self._status_sub.get_publisher_count() > 0
 
     def _on_clock(self, msg: Clock) -> None:
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
@@ -293,6 +299,11 @@ class Fleet:
         start = time.monotonic()
         try:
             procs.append(("sim_node", _spawn("sim_node", tmp / "sim.yaml", "sim_node", None, sim_parameters(ff))))
+            # The robots' first commands start a lockstep run: let the monitor match sim_node first, or a run
+            # shorter than DDS discovery ends before the monitor hears any of it.
+            deadline = time.monotonic() + MONITOR_MATCH_TIMEOUT
+            while procs[0][1].poll() is None and time.monotonic() < deadline and not monitor.hears_simulator():
+                executor.spin_once(timeout_sec=0.05)
             for i in range(n):
                 ns = topics.robot_namespace(i)
                 procs.append((f"{ns}/behavior_node", _spawn("behavior_node", tmp / f"behavior_{i}.yaml",
