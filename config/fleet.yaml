@@ -7,11 +7,14 @@ fleet:
   duration: 180.0
   seed: 0
   mode: lockstep
+  real_time_factor: 1.0
   processes: one
   executor: events
   learners: auto
   learning_strategy: progress
   record: ""
+  picture: ""
+  lockstep_timeout: 2.0
 world: {}
 behavior: {}
 learner: {}

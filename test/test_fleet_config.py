@@ -16,6 +16,9 @@ REPO = Path(__file__).resolve().parent.parent
 def test_shipped_fleet_file_is_the_default() -> None:
     ff = load_fleet(REPO / "config" / "fleet.yaml")
     assert flatten(ff.fleet) == flatten(FleetConfig())
+    # `nerd_herd fleet --help`: the built-in defaults are written out in config/fleet.yaml, every field.
+    written = yaml.safe_load((REPO / "config" / "fleet.yaml").read_text())["fleet"]
+    assert set(written) == set(flatten(FleetConfig()))
 
 
 def test_flags_override_the_file(tmp_path: Path) -> None:
