@@ -53,10 +53,6 @@ _NS_ID = re.compile(r"robot_(\d+)$")
 #: Sensor stamps this far (s) behind the last tick are a clock jump, not a re-sent or late message.
 CLOCK_JUMP = 1.0
 
-#: The learner's predicates, from the controller's condition names.
-_LEARNING_PREDICATES = ("near-intruder?", "have-puck?", "at-home?", "night-time?")
-
-
 def robot_id_from_namespace(namespace: str) -> int | None:
     """``/robot_7`` -> 7; ``None`` if the namespace is not a robot's."""
     m = _NS_ID.search(namespace.rstrip("/"))
@@ -253,12 +249,10 @@ class BehaviorNode(Node):
         if name != self._behavior:
             self.pub_behavior.publish(String(data=name))
             self._behavior = name
-        values = self.ctrl.condition_values
-        flags = [bool(values[p][0]) for p in _LEARNING_PREDICATES]
-        index = int(sum(int(f) << (3 - k) for k, f in enumerate(flags)))
+        index = int(self.ctrl.learning_condition[0])
         periodic = t - self._last_progress >= self.progress_period - 1e-9
         if index != self._conditions or periodic:  # repeated for a learner that starts (or restarts) later
-            self.pub_conditions.publish(lc.conditions_msg(*flags))
+            self.pub_conditions.publish(lc.condition_msg(index))
             self._conditions = index
         for col in np.flatnonzero(self.ctrl.events[0]):
             self.pub_events.publish(lc.event_msg(int(col)))

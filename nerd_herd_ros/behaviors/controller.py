@@ -120,6 +120,15 @@ class Controller:
         return self._intruder_distance
 
     @property
+    def learning_condition(self) -> np.ndarray:
+        """``(n,)`` int: the condition of thesis section 8.2 from this tick's predicates, the row of Tables 8.1,
+        8.2 and 8.4 (near-intruder?, have-puck?, at-home?, night-time? as bits, most significant first)."""
+        from nerd_herd_ros.learning.space import condition_index
+
+        v = self.condition_values
+        return condition_index(v["near-intruder?"], v["have-puck?"], v["at-home?"], v["night-time?"])
+
+    @property
     def active_behavior(self) -> list[str]:
         """Per robot, the name of the graph node whose output drove it in the last tick ('' before the first)."""
         return [self.node_names[k] if k >= 0 else "" for k in self.active_index]

@@ -254,9 +254,7 @@ class LearningExperiment(Experiment):
         samples = 0
         for k in range(ticks):
             cmd = ctl.step(obs)
-            cv = ctl.condition_values
-            c = (cv["near-intruder?"] * 8 + cv["have-puck?"] * 4 + cv["at-home?"] * 2
-                 + cv["night-time?"]).astype(np.int64)
+            c = ctl.learning_condition
             behavior = learner.observe(obs.t, c, ctl.events, ctl.intruder_distance, ctl.home_distance)
             ctl.select(behavior)
             if k % sample_every == 0:

@@ -94,9 +94,7 @@ def run_policy(sim: Any, ctl: Any, obs: Any, table: np.ndarray, ticks: int, samp
     near = samples = woke = woke_home = 0
     for k in range(ticks):
         cmd = ctl.step(obs)
-        cv = ctl.condition_values
-        c = (cv["near-intruder?"] * 8 + cv["have-puck?"] * 4 + cv["at-home?"] * 2
-             + cv["night-time?"]).astype(np.int64)
+        c = ctl.learning_condition
         ctl.select(table[c])
         ev = ctl.events
         waking = ev[:, WOKE_HOME] | ev[:, WOKE_AWAY]
