@@ -64,7 +64,15 @@ def _headless(args: argparse.Namespace, out: Path) -> int:
     ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed})
     fc = ff.fleet
     print(f"nerd_herd demo: {fc.robots} robots, task {fc.task}, {fc.duration:.0f} s simulated, headless")
-    result = run_headless(ff.world_config(), fc.task, fc.duration, progress=not args.quiet)
+    from nerd_herd_ros.behaviors.params import BehaviorParams
+    from nerd_herd_ros.learning import LearnerParams
+    from nerd_herd_ros.params import build
+
+    # the overrides the DDS fleet gives its behavior and learner nodes
+    behavior = build(BehaviorParams, ff.behavior)
+    learner = build(LearnerParams, {**ff.learner, "strategy": fc.learning_strategy})
+    result = run_headless(ff.world_config(), fc.task, fc.duration, behavior=behavior, learner=learner,
+                          progress=not args.quiet)
     print(result.text())
     return 0
 

@@ -39,6 +39,7 @@ from std_msgs.msg import String
 
 from nerd_herd_ros import topics
 from nerd_herd_ros.fleet import FleetFile
+from nerd_herd_ros.headless import behavior_time_lines
 from nerd_herd_ros.params import flatten
 
 #: Multi-process fleets: longest wait (s) for the monitor to match sim_node before the robots are started.
@@ -77,11 +78,7 @@ class FleetResult:
                  f"real time from the first to the last tick)",
                  f"pucks delivered: {self.delivered} (in the home region now: {self.in_home})",
                  f"robot-robot collisions: {self.collisions}"]
-        total = sum(self.behavior_time.values())
-        if total > 0:
-            lines.append("time per behavior (robot-seconds):")
-            for name, t in sorted(self.behavior_time.items(), key=lambda kv: -kv[1]):
-                lines.append(f"  {name or '(none)':<18} {t:8.1f} s  {100 * t / total:5.1f} %")
+        lines += behavior_time_lines(self.behavior_time)
         if self.bag:
             lines.append(f"bag: {self.bag} ({sum(self.recorded.values())} messages)")
         for failure in self.failures:
