@@ -157,6 +157,24 @@ def test_bad_ir_and_clock_faults_counted() -> None:
     assert st.t > 1.0
 
 
+@pytest.mark.parametrize("first", [math.nan, math.inf, -math.inf])
+def test_non_finite_first_time_is_a_clock_fault_not_a_poisoned_clock(first: float) -> None:
+    p = build(BehaviorParams, {"clock": {"day_length": 1.0, "night_length": 0.5, "phase_spread": 0.0}})
+    st = fresh_state(1, p)
+    st.update(observation(1, first), np.zeros(1), np.zeros(1))
+    assert st.counters.clock_faults == 1
+    assert math.isfinite(st.t) and math.isfinite(st.clock.t0)
+    nights = []
+    for k in range(1, 31):
+        st.update(observation(1, 0.1 * k), np.zeros(1), np.zeros(1))
+        nights.append(bool(st.night[0]))
+    assert st.counters.clock_faults == 1
+    assert st.t == pytest.approx(3.0)
+    assert any(nights) and not all(nights)  # the clock runs: day and night alternate
+    assert st.position_known[0]
+    assert st.broadcast()[0].shape == (1,)
+
+
 def test_neighbor_table_counts_corrupted_packets_and_forgets_stale() -> None:
     p = build(BehaviorParams, {"radio": {"neighbor_timeout": 2.0}})
     st = fresh_state(1, p)

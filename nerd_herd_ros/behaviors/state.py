@@ -106,6 +106,9 @@ class RobotState:
         p = self.params
         if np.isnan(self.t):
             dt = 0.0
+            if not np.isfinite(t):  # a first time that is not finite would stay in the clock: start at 0
+                self.counters.clock_faults += 1
+                t = 0.0
         elif not np.isfinite(t) or t <= self.t:
             self.counters.clock_faults += 1
             t = self.t + p.motion.control_period
