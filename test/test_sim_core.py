@@ -286,6 +286,19 @@ def test_non_finite_commands_are_dropped_and_counted(v: float, w: float) -> None
     assert np.linalg.norm(gt.velocities[0, :2]) < 1e-9
 
 
+@pytest.mark.parametrize(("field", "value"), [
+    ("w", np.zeros(3)), ("v", np.zeros((5, 2))), ("grip", np.zeros(3, dtype=bool)), ("tx", np.ones(4, dtype=bool)),
+    ("tx_packets", np.zeros((5, 3), dtype=np.uint8)),
+])
+def test_commands_of_the_wrong_shape_are_an_error(field: str, value: np.ndarray) -> None:
+    sim, _ = make({"robots": {"count": 5}})
+    cmd = Command.zeros(5, PACKET_LEN)
+    cmd.tx[:] = True
+    setattr(cmd, field, value)
+    with pytest.raises(ValueError, match=f"command.{field}: expected shape"):
+        sim.step(cmd)
+
+
 def test_out_of_range_commands_are_clamped() -> None:
     sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 0}}, exact=True)
     sim.place_robot(0, 2.0, 2.5, 0.0)

@@ -111,6 +111,7 @@ class Simulator:
             raise RuntimeError("Simulator.step() called before reset()")
         if cmd.n != self.n:
             raise ValueError(f"command has {cmd.n} rows, the world has {self.n} robots")
+        self._check_shapes(cmd)
         v, w = self._validated(cmd)
         poses = self.physics.poses
         self._radio_out(cmd, poses)
@@ -170,6 +171,14 @@ class Simulator:
         return self._observe(np.empty((0, 6)))
 
     # -- command handling ---------------------------------------------------------------------------
+    def _check_shapes(self, cmd: Command) -> None:
+        n = self.n
+        for name, shape in (("v", (n,)), ("w", (n,)), ("grip", (n,)), ("tx", (n,)),
+                            ("tx_packets", (n, PACKET_LEN))):
+            got = np.shape(getattr(cmd, name))
+            if got != shape:
+                raise ValueError(f"command.{name}: expected shape {shape}, got {got}")
+
     def _validated(self, cmd: Command) -> tuple[np.ndarray, np.ndarray]:
         r = self.cfg.robots
         v = np.asarray(cmd.v, dtype=float)
