@@ -299,6 +299,26 @@ def test_commands_of_the_wrong_shape_are_an_error(field: str, value: np.ndarray)
         sim.step(cmd)
 
 
+@pytest.mark.parametrize(("call", "args", "error", "match"), [
+    ("place_robot", (0, math.nan, 1.0, 0.0), ValueError, "finite"),
+    ("place_robot", (0, 1.0, 1.0, math.inf), ValueError, "finite"),
+    ("place_robot", (0, -3.0, 1.0, 0.0), ValueError, "outside the arena"),
+    ("place_robot", (0, 1.0, 5.5, 0.0), ValueError, "outside the arena"),
+    ("place_robot", (-1, 1.0, 1.0, 0.0), IndexError, "no robot -1"),
+    ("place_robot", (2, 1.0, 1.0, 0.0), IndexError, "no robot 2"),
+    ("place_puck", (0, 1.0, math.nan), ValueError, "finite"),
+    ("place_puck", (0, 6.0, 1.0), ValueError, "outside the arena"),
+    ("place_puck", (-1, 1.0, 1.0), IndexError, "no puck -1"),
+])
+def test_bad_placements_are_an_error(call: str, args: tuple, error: type, match: str) -> None:
+    sim, _ = make({"robots": {"count": 2}, "pucks": {"count": 3}})
+    before = sim.ground_truth()
+    with pytest.raises(error, match=match):
+        getattr(sim, call)(*args)
+    after = sim.ground_truth()
+    assert np.array_equal(before.poses, after.poses) and np.array_equal(before.puck_xy, after.puck_xy)
+
+
 def test_out_of_range_commands_are_clamped() -> None:
     sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 0}}, exact=True)
     sim.place_robot(0, 2.0, 2.5, 0.0)

@@ -13,6 +13,8 @@ Controllers only ever see :class:`~nerd_herd_ros.contract.Observation`;
 
 from __future__ import annotations
 
+import math
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -156,15 +158,32 @@ class Simulator:
 
     def place_robot(self, i: int, x: float, y: float, theta: float) -> None:
         """Move robot ``i`` to a pose (scenario set-up: experiments with given initial conditions, tests)."""
-        self.physics.place_robot(i, np.array([x, y, theta]))  # type: ignore[union-attr]
+        i = self._check_placement("robot", i, self.n, (x, y, theta))
+        self.physics.place_robot(i, np.array([x, y, theta], dtype=float))  # type: ignore[union-attr]
         if self.n > _TREE_ROBOTS:
             self._tree = cKDTree(self.physics.poses[:, :2])  # type: ignore[union-attr]
 
     def place_puck(self, j: int, x: float, y: float) -> None:
         """Move loose puck ``j`` to a position (scenario set-up)."""
+        j = self._check_placement("puck", j, self.p, (x, y))
         if self.carried_by[j] >= 0:
             raise ValueError(f"puck {j} is carried by robot {self.carried_by[j]}")
-        self.physics.place_puck(j, np.array([x, y]), np.zeros(2))  # type: ignore[union-attr]
+        self.physics.place_puck(j, np.array([x, y], dtype=float), np.zeros(2))  # type: ignore[union-attr]
+
+    def _check_placement(self, what: str, i: int, count: int, values: tuple[float, ...]) -> int:
+        """Index ``i`` of a robot or puck and its finite pose inside the arena, else an error naming them."""
+        if self.physics is None:
+            raise RuntimeError(f"Simulator.place_{what}() called before reset()")
+        k = operator.index(i)
+        if not 0 <= k < count:
+            raise IndexError(f"place_{what}: no {what} {i} (the world has {count})")
+        if not all(math.isfinite(float(v)) for v in values):
+            raise ValueError(f"place_{what}({i}): the pose must be finite, got {tuple(float(v) for v in values)}")
+        x, y = float(values[0]), float(values[1])
+        w, h = self.cfg.arena.width, self.cfg.arena.height
+        if not (0.0 <= x <= w and 0.0 <= y <= h):
+            raise ValueError(f"place_{what}({i}): ({x}, {y}) lies outside the arena [0, {w}] x [0, {h}]")
+        return k
 
     def observe(self) -> Observation:
         """Sense the current state again without stepping (after placing robots or pucks)."""
