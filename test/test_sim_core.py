@@ -344,6 +344,11 @@ def test_out_of_range_commands_are_clamped() -> None:
         ({"pucks": {"pile": [9.0, 9.0, 0.3]}}, "pucks.pile"),
         ({"sensors": {"rate": True}}, "sensors.rate"),
         ({"robots": []}, "robots"),
+        ({"robots": {"start": "region", "start_region": [6.0, 6.0, 8.0, 8.0]}}, "robots.start_region"),
+        ({"robots": {"start": "region", "start_region": [4.0, 1.0, 8.0, 3.0]}}, "robots.start_region"),
+        ({"robots": {"start": "packed", "start_region": [-1.0, 1.0, 2.0, 3.0]}}, "robots.start_region"),
+        ({"robots": {"start": "region", "start_region": [3.0, 3.0, 1.0, 1.0]}}, "robots.start_region"),
+        ({"robots": {"start": "region", "start_region": [0, 0, 1, 1, 2, 2, 3, 3]}}, "robots.start_region"),
     ],
 )
 def test_bad_config_names_the_field(data: dict, field: str) -> None:

@@ -167,6 +167,15 @@ class SimConfig:
         inside = 0 <= x - r and x + r <= self.arena.width and 0 <= y - r and y + r <= self.arena.height
         if self.pucks.count and not inside:
             raise ConfigError(f"{prefix}pucks.pile: pile lies outside the arena")
+        region = self.robots.start_region
+        if region:
+            if len(region) != 4:
+                raise ConfigError(f"{prefix}robots.start_region: expected one rectangle x0, y0, x1, y1 (or none)")
+            x0, y0, x1, y1 = region
+            if not (x0 < x1 and y0 < y1):
+                raise ConfigError(f"{prefix}robots.start_region: need x0 < x1 and y0 < y1, got {region}")
+            if x0 < 0 or y0 < 0 or x1 > self.arena.width or y1 > self.arena.height:
+                raise ConfigError(f"{prefix}robots.start_region: rectangle lies outside the arena")
         if self.robots.fork_length >= self.robots.length:
             raise ConfigError(f"{prefix}robots.fork_length: must be shorter than robots.length")
         if self.robots.fork_gap >= self.robots.width:
