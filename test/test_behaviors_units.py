@@ -108,6 +108,11 @@ def test_parameter_errors_name_the_field() -> None:
         build(BehaviorParams, {"disperse": {"delta": 0.4}, "avoid": {"delta_avoid": 0.5}})
     with pytest.raises(ConfigError, match=r"home\.region"):
         build(BehaviorParams, {"home": {"region": [1.0, 1.0, 0.0, 2.0]}})
+    with pytest.raises(ConfigError, match=r"home\.margin: .* leaves no at-home area"):
+        build(BehaviorParams, {"home": {"region": [0.0, 0.0, 0.5, 2.0]}})  # the default margin 0.3 m
+    with pytest.raises(ConfigError, match=r"home\.margin"):
+        build(BehaviorParams, {"home": {"margin": 0.6}})  # half the default 1.2 m region
+    assert build(BehaviorParams, {"home": {"margin": 0.59}}).home.margin == 0.59
     with pytest.raises(ConfigError, match=r"clock\.night_length: the thesis's nights are shorter"):
         build(BehaviorParams, {"clock": {"day_length": 30.0, "night_length": 30.0}})
     assert build(BehaviorParams, {"clock": {"night_length": 0.0}}).clock.night_length == 0.0  # no night

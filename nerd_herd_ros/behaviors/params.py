@@ -143,6 +143,9 @@ class HomeParams:
         x0, y0, x1, y1 = self.region
         if not (x0 < x1 and y0 < y1):
             raise ConfigError(f"{prefix}region: need x0 < x1 and y0 < y1, got {self.region}")
+        if 2 * self.margin >= min(x1 - x0, y1 - y0):
+            raise ConfigError(f"{prefix}margin: {self.margin} m in from every edge of region {self.region} leaves "
+                              "no at-home area (at-home? would never hold)")
         if len(self.point) not in (0, 2):
             raise ConfigError(f"{prefix}point: expected [] or [x, y], got {self.point}")
 
