@@ -9,6 +9,8 @@ robot (what the learner nodes do over ROS), selecting each robot's behavior.
 
 from __future__ import annotations
 
+import math
+import numbers
 import sys
 import time
 from collections import Counter
@@ -64,6 +66,9 @@ def run_headless(world: SimConfig, task: str, duration: float, behavior: Behavio
     ``learned`` task a learner per robot (``learner``, default :class:`LearnerParams` ``()``)
     selects the behaviors, as learner_node does over ROS.
     """
+    for name, value in (("duration", duration), ("record_every", record_every)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0 <= value < math.inf:
+            raise ValueError(f"run_headless: {name} must be a finite number of seconds >= 0, got {value!r}")
     sim = Simulator(world)
     obs = sim.reset(world.seed)
     streams = rngmod.streams(world.seed)
