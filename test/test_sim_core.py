@@ -270,6 +270,18 @@ def test_step_dict_matches_agents() -> None:
     assert out["robot_1"].n == 1
 
 
+@pytest.mark.parametrize(("actions", "match"), [
+    ({"robot_9": {"v": 0.1}}, "unknown agent 'robot_9'"),
+    ({"robot_0": {"tx": b"abc"}}, f"robot_0.tx: expected {PACKET_LEN} bytes, got 3"),
+    ({"robot_1": {"v": "fast"}}, "robot_1: v and w must be numbers"),
+    ({"robot_1": {"w": None}}, "robot_1: v and w must be numbers"),
+])
+def test_step_dict_bad_actions_name_the_agent(actions: dict, match: str) -> None:
+    sim, _ = make({"robots": {"count": 3}})
+    with pytest.raises(ValueError, match=match):
+        sim.step_dict(actions)
+
+
 # -- bad input ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("v, w", [(math.nan, 0.0), (0.1, math.inf), (-math.inf, math.nan)])
 def test_non_finite_commands_are_dropped_and_counted(v: float, w: float) -> None:

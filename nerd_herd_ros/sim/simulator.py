@@ -144,15 +144,24 @@ class Simulator:
         Agents missing from ``actions`` stand still.  Returns one observation per agent.
         """
         cmd = Command.zeros(self.n, PACKET_LEN)
+        index = {name: i for i, name in enumerate(self.agents)}
         for name, act in actions.items():
-            i = self.agents.index(name)
-            cmd.v[i] = float(act.get("v", 0.0))  # type: ignore[arg-type]
-            cmd.w[i] = float(act.get("w", 0.0))  # type: ignore[arg-type]
+            i = index.get(name)
+            if i is None:
+                raise ValueError(f"step_dict: unknown agent {name!r} (the agents are robot_0 .. robot_{self.n - 1})")
+            try:
+                cmd.v[i] = float(act.get("v", 0.0))  # type: ignore[arg-type]
+                cmd.w[i] = float(act.get("w", 0.0))  # type: ignore[arg-type]
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"step_dict: {name}: v and w must be numbers ({exc})") from exc
             cmd.grip[i] = bool(act.get("grip", False))
             tx = act.get("tx")
             if tx is not None:
+                packet = bytes(tx)  # type: ignore[arg-type]
+                if len(packet) != PACKET_LEN:
+                    raise ValueError(f"step_dict: {name}.tx: expected {PACKET_LEN} bytes, got {len(packet)}")
                 cmd.tx[i] = True
-                cmd.tx_packets[i] = np.frombuffer(bytes(tx), dtype=np.uint8)  # type: ignore[arg-type]
+                cmd.tx_packets[i] = np.frombuffer(packet, dtype=np.uint8)
         obs = self.step(cmd)
         return {name: obs.row(i) for i, name in enumerate(self.agents)}
 
