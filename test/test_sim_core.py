@@ -339,6 +339,14 @@ def test_out_of_range_commands_are_clamped() -> None:
     assert np.linalg.norm(sim.ground_truth().velocities[0, :2]) <= 0.15 + 1e-6
 
 
+@pytest.mark.filterwarnings("error")
+def test_huge_finite_commands_are_clamped_without_overflow_warnings() -> None:
+    sim, _ = make({"robots": {"count": 3}, "pucks": {"count": 0}}, exact=True)
+    drive(sim, 1e308, -1e308, steps=2)
+    assert sim.command_stats.clamped == 6 and sim.command_stats.non_finite == 0
+    assert np.all(np.isfinite(sim.ground_truth().poses))
+
+
 @pytest.mark.parametrize(
     ("data", "field"),
     [

@@ -211,7 +211,9 @@ class Simulator:
         r = self.cfg.robots
         v = np.asarray(cmd.v, dtype=float)
         w = np.asarray(cmd.w, dtype=float)
-        if not np.isfinite(np.add.reduce(v) + np.add.reduce(w)):  # a nan or inf (or an overflowing sum)
+        with np.errstate(over="ignore", invalid="ignore"):  # huge finite values may overflow: checked row by row
+            total = np.add.reduce(v) + np.add.reduce(w)
+        if not np.isfinite(total):  # a nan or inf (or an overflowing sum)
             bad = ~(np.isfinite(v) & np.isfinite(w))
             self.command_stats.non_finite += int(bad.sum())
             self.command_stats.per_robot_non_finite += bad
