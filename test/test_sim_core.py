@@ -175,6 +175,31 @@ def _broadcast(sim: Simulator, ticks: int) -> tuple[int, int]:
     return sent, received
 
 
+@pytest.mark.parametrize("move", ["puck", "robot"])
+def test_gripper_does_not_close_on_a_puck_moved_away_before_the_step(move: str) -> None:
+    sim, _ = make({"robots": {"count": 2}, "pucks": {"count": 1}}, exact=True)
+    sim.place_robot(0, 2.0, 2.5, 0.0)
+    sim.place_robot(1, 1.0, 1.0, 0.0)
+    sim.place_puck(0, 2.0 + sim.geom.throat_x, 2.5)
+    assert sim.observe().beam[0, BEAM_THROAT]
+    if move == "puck":
+        sim.place_puck(0, 4.0, 4.0)
+    else:
+        sim.place_robot(0, 4.0, 1.0, 0.0)
+    obs = drive(sim, 0.0, grip=np.array([True, False]))
+    assert not obs.holding.any() and sim.grasps.sum() == 0
+    # the puck stays where it was put (it was not pulled into a throat)
+    where = [4.0, 4.0] if move == "puck" else [2.0 + sim.geom.throat_x, 2.5]
+    np.testing.assert_allclose(sim.ground_truth().puck_xy[0], where, atol=0.02)
+
+
+def test_gripper_closes_on_a_puck_placed_into_the_throat_before_the_step() -> None:
+    sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 1}}, exact=True)
+    sim.place_robot(0, 2.0, 2.5, 0.0)
+    sim.place_puck(0, 2.0 + sim.geom.throat_x, 2.5)
+    assert drive(sim, 0.0, grip=True).holding[0]
+
+
 @pytest.mark.parametrize("loss", [0.0, 0.25, 0.5])
 def test_radio_loss_rate_matches_config(loss: float) -> None:
     sim, _ = make({"robots": {"count": 4, "start": "region", "start_region": [1.5, 1.5, 3.5, 3.5]},

@@ -171,6 +171,7 @@ class Simulator:
         self.physics.place_robot(i, np.array([x, y, theta], dtype=float))  # type: ignore[union-attr]
         if self.n > _TREE_ROBOTS:
             self._tree = cKDTree(self.physics.poses[:, :2])  # type: ignore[union-attr]
+        self._refresh_throats()
 
     def place_puck(self, j: int, x: float, y: float) -> None:
         """Move loose puck ``j`` to a position (scenario set-up)."""
@@ -178,6 +179,15 @@ class Simulator:
         if self.carried_by[j] >= 0:
             raise ValueError(f"puck {j} is carried by robot {self.carried_by[j]}")
         self.physics.place_puck(j, np.array([x, y], dtype=float), np.zeros(2))  # type: ignore[union-attr]
+        self._refresh_throats()
+
+    def _refresh_throats(self) -> None:
+        """The loose puck in each robot's throat after a placement (the gripper closes on it, not a stale one)."""
+        ph = self.physics
+        assert ph is not None
+        poses = ph.poses
+        _, self._in_throat = self.sensors.beams(poses, ph.puck_positions(), self.carried_by < 0, self.carried_by,
+                                                None, self._cos_sin(poses))
 
     def _check_placement(self, what: str, i: int, count: int, values: tuple[float, ...]) -> int:
         """Index ``i`` of a robot or puck and its finite pose inside the arena, else an error naming them."""
