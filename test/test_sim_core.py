@@ -402,6 +402,19 @@ def test_bad_config_names_the_field(data: dict, field: str) -> None:
     assert str(err.value).startswith(field), str(err.value)
 
 
+@pytest.mark.parametrize(("section", "name", "value"), [
+    ("arena", "width", 0.0), ("arena", "width", math.nan), ("sensors", "rate", 0.0), ("robots", "count", -1),
+    ("robots", "count", 2.5), ("robots", "max_speed", math.nan), ("robots", "mass", 0.0), (None, "physics_substeps", 0),
+    ("radio", "loss", math.nan), ("radio", "position_rate", 0.0), ("arena", "home", [0.0, 0.0, 9.0, 1.0]),
+])
+def test_a_config_changed_in_code_is_checked_by_the_simulator(section: str | None, name: str, value: object) -> None:
+    cfg = SimConfig()
+    setattr(cfg if section is None else getattr(cfg, section), name, value)
+    with pytest.raises(ConfigError) as err:
+        Simulator(cfg)
+    assert str(err.value).startswith(name if section is None else f"{section}.{name}"), str(err.value)
+
+
 @pytest.mark.parametrize(
     ("data", "field"),
     [

@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 
 from nerd_herd_ros import rng as rngmod
 from nerd_herd_ros.contract import Command, Observation
+from nerd_herd_ros.params import build, to_mapping
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.sim.body import BodyGeometry, Hardware
 from nerd_herd_ros.sim.config import SimConfig
@@ -70,6 +71,7 @@ class CommandStats:
 
 class Simulator:
     def __init__(self, cfg: SimConfig) -> None:
+        build(SimConfig, to_mapping(cfg))  # a config made or changed in code gets the checks a file gets
         self.cfg = cfg
         self.dt = cfg.dt
         self.geom = BodyGeometry.from_config(cfg)
