@@ -118,6 +118,18 @@ def test_parameter_errors_name_the_field() -> None:
     assert build(BehaviorParams, {"clock": {"night_length": 0.0}}).clock.night_length == 0.0  # no night
 
 
+@pytest.mark.parametrize(("section", "name", "value"), [
+    ("radio", "period", 0.0), ("avoid", "turn_rate", 0.0), ("motion", "max_speed", math.nan),
+    ("motion", "control_period", 0.0), ("home", "margin", 1.0), ("wander", "speed", "fast"),
+])
+def test_parameters_changed_in_code_are_checked_by_make_controller(section: str, name: str, value: object) -> None:
+    params = BehaviorParams()
+    setattr(getattr(params, section), name, value)
+    with pytest.raises(ConfigError) as err:
+        make_controller("safe_wander", 2, params=params, rng=np.random.default_rng(0))
+    assert str(err.value).startswith(f"{section}.{name}"), str(err.value)
+
+
 # -- robot-side state -----------------------------------------------------------------------------------------
 def test_fixes_nan_dropped_and_counted_jumps_gated_then_relocked() -> None:
     p = build(BehaviorParams, {"position": {"dead_reckoning": False, "position_gain": 1.0, "gate": 0.45,

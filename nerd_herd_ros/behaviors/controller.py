@@ -38,7 +38,7 @@ from nerd_herd_ros.behaviors.params import BehaviorParams
 from nerd_herd_ros.behaviors.spec import Definition, build_graph, load
 from nerd_herd_ros.behaviors.state import RobotState
 from nerd_herd_ros.contract import BEAM_THROAT, Command, Observation
-from nerd_herd_ros.params import build
+from nerd_herd_ros.params import build, to_mapping
 
 #: Task name -> shipped definition file (stem).
 TASKS: dict[str, str] = {
@@ -234,7 +234,9 @@ def make_controller(task: str, n_robots: int, robot_ids: Sequence[int] | np.ndar
         definition = TASKS[task]
     if params is None:
         params = BehaviorParams()
-    elif not isinstance(params, BehaviorParams):
+    elif isinstance(params, BehaviorParams):
+        build(BehaviorParams, to_mapping(params))  # parameters made or changed in code get the checks a file gets
+    else:
         params = build(BehaviorParams, params)
     ids = np.arange(n_robots) if robot_ids is None else np.asarray(robot_ids, dtype=np.int64).reshape(-1)
     if ids.shape[0] != n_robots:
