@@ -122,7 +122,10 @@ def check_number(path: str, value: Any, kind: type, md: Mapping[str, Any]) -> An
                 raise ConfigError(f"{path}: expected an integer, got {value!r}")
             value = int(value)
     else:
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond the float range
+            value = math.inf
         if not math.isfinite(value):
             raise ConfigError(f"{path}: expected a finite number, got {value!r}")
     low, high = md.get("low"), md.get("high")

@@ -84,6 +84,7 @@ BAD_WORLD_FILES = [
     ("[" * 5000 + "]" * 5000 + "\n", "nested too deeply"),
     ("a: &x {b: *x}\n", "nested too deeply"),
     (b"56\xad\xcfh1\x00robots: 5", "not UTF-8"),
+    ("arena:\n  width: 1" + "0" * 400 + "\n", r"arena\.width: expected a finite number"),
 ]
 
 
