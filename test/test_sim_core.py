@@ -387,6 +387,7 @@ def test_huge_finite_commands_are_clamped_without_overflow_warnings() -> None:
         ({"arena": {"home": [0, 0, 9, 1]}}, "arena.home"),
         ({"robots": {"start": "upside_down"}}, "robots.start"),
         ({"pucks": {"pile": [9.0, 9.0, 0.3]}}, "pucks.pile"),
+        ({"pucks": {"count": 1, "pile": [2.0, 2.0, 0.0]}}, "pucks.pile"),
         ({"sensors": {"rate": True}}, "sensors.rate"),
         ({"robots": []}, "robots"),
         ({"robots": {"start": "region", "start_region": [6.0, 6.0, 8.0, 8.0]}}, "robots.start_region"),

@@ -85,6 +85,8 @@ class PuckConfig:
     def validate(self, prefix: str) -> None:
         if len(self.pile) != 3 or self.pile[2] < 0:
             raise ConfigError(f"{prefix}pile: expected x, y, radius with radius >= 0")
+        if self.count and self.pile[2] == 0:
+            raise ConfigError(f"{prefix}pile: a pile of radius 0 has no room for {self.count} pucks")
 
 
 @dataclass
