@@ -243,6 +243,9 @@ class AdapterNode(Node):
         self.pose_stamp = None
         self.pose_new = False
         rate = float(p["position_rate"])
+        if rate > 0 and 1e9 / rate >= 2**63:
+            raise ConfigError(f"position_rate: {rate!r} Hz is too low: its period does not fit a ROS timer "
+                              "(0 publishes every estimate)")
         self.position_timer = self.create_timer(1.0 / rate, self._publish_position) if rate > 0 else None
 
         self.last_cmd: float | None = None

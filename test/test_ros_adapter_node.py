@@ -234,6 +234,15 @@ def test_bad_parameters_are_config_errors(ros) -> None:
         AdapterNode(namespace="robot_9", parameter_overrides=_params({"max_speed": -1.0}))
 
 
+def test_a_position_rate_too_low_for_a_timer_is_a_config_error(ros) -> None:
+    from adapter_node.node import AdapterNode
+    from nerd_herd_ros.params import ConfigError
+
+    # In range [0, 1000], but 1e12 s does not fit a ROS timer's int64 nanoseconds (was a TypeError traceback).
+    with pytest.raises(ConfigError, match="position_rate"):
+        AdapterNode(namespace="robot_9", parameter_overrides=_params({"position_rate": 1e-12}))
+
+
 def test_radio_relay_forwards_within_range(ros, executor) -> None:
     from geometry_msgs.msg import PoseWithCovarianceStamped
     from rclpy.node import Node
