@@ -351,7 +351,10 @@ class AdapterNode(Node):
     def _check_watchdog(self) -> None:
         if self.last_cmd is None or self.watchdog_stopped:
             return
-        if self._now() - self.last_cmd > self.command_timeout:
+        now = self._now()
+        if now < self.last_cmd:  # the clock went backwards: count the silence from now
+            self.last_cmd = now
+        if now - self.last_cmd > self.command_timeout:
             self.watchdog_stopped = True
             self.watchdog_stops += 1
             self.get_logger().warning(f"no cmd_vel for {self.command_timeout} s: stopping the base")

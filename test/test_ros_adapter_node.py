@@ -180,6 +180,35 @@ def test_scan_odom_and_commands(ros, executor) -> None:
     assert not adapter.watchdog_stopped
 
 
+class _Spy:
+    """Stands in for a publisher: records what would have been published."""
+
+    def __init__(self) -> None:
+        self.msgs: list[object] = []
+
+    def publish(self, msg: object) -> None:
+        self.msgs.append(msg)
+
+
+def test_watchdog_still_stops_the_base_after_the_clock_went_backwards(ros) -> None:
+    from adapter_node.node import AdapterNode
+
+    adapter = AdapterNode(namespace="robot_8", parameter_overrides=_params({"command_timeout": 0.3}))
+    try:
+        adapter.pub_base = _Spy()
+        now = [1000.0]
+        adapter._now = lambda: now[0]
+        adapter._on_cmd(_cmd(0.1, 0.0))
+        now[0] = 10.0  # the clock was stepped back (NTP, a restarted simulator, a looping bag)
+        adapter._check_watchdog()
+        now[0] = 10.5  # and then no command for longer than command_timeout
+        adapter._check_watchdog()
+        assert adapter.watchdog_stops == 1 and adapter.watchdog_stopped
+        assert adapter.pub_base.msgs[-1].linear.x == 0.0
+    finally:
+        adapter.destroy_node()
+
+
 def test_stamped_base_cliff_gripper_and_pose_topic(ros, executor) -> None:
     from geometry_msgs.msg import PoseStamped
     from std_msgs.msg import Bool
