@@ -68,6 +68,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
 from rclpy.utilities import remove_ros_args
@@ -234,10 +235,12 @@ class AdapterNode(Node):
                                      sensor)
         self.cliff = False
         self.holding: bool | None = None
-        if p["cliff_topic"]:
-            self.create_subscription(Bool, p["cliff_topic"], self._on_cliff, sensor)
-        if p["gripper_state_topic"]:
-            self.create_subscription(Bool, p["gripper_state_topic"], self._on_gripper_state, sensor)
+        for name, callback in (("cliff_topic", self._on_cliff), ("gripper_state_topic", self._on_gripper_state)):
+            if p[name]:
+                try:
+                    self.create_subscription(Bool, p[name], callback, sensor)
+                except (InvalidTopicNameException, ValueError) as exc:  # ValueError: an unknown {substitution}
+                    raise ConfigError(f"{name}: {str(exc).splitlines()[0]} {p[name]!r}") from exc
 
         self.pose: np.ndarray | None = None
         self.pose_stamp = None

@@ -263,6 +263,16 @@ def test_bad_parameters_are_config_errors(ros) -> None:
         AdapterNode(namespace="robot_9", parameter_overrides=_params({"max_speed": -1.0}))
 
 
+@pytest.mark.parametrize("name", ["cliff_topic", "gripper_state_topic"])
+@pytest.mark.parametrize("topic", [" ", "my cliff", "1cliff", "{nope}"])
+def test_an_invalid_topic_name_parameter_is_a_config_error(ros, name: str, topic: str) -> None:
+    from adapter_node.node import AdapterNode
+    from nerd_herd_ros.params import ConfigError
+
+    with pytest.raises(ConfigError, match=name):  # was rclpy's InvalidTopicNameException, a traceback
+        AdapterNode(namespace="robot_9", parameter_overrides=_params({name: topic}))
+
+
 def test_a_position_rate_too_low_for_a_timer_is_a_config_error(ros) -> None:
     from adapter_node.node import AdapterNode
     from nerd_herd_ros.params import ConfigError
