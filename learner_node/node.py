@@ -181,6 +181,8 @@ class LearnerNode(Node):
         self.publish_period: float = self._param("publish_period")
         self.save_period: float = self._param("save_period")
         table_file: str = self._param("table_file", default_table_file(ns)).strip()
+        if "\x00" in table_file:
+            raise ConfigError(f"table_file: {table_file!r} contains a NUL byte, which no path can hold")
         self.start_fresh: bool = self._param("start_fresh")
         self.table_path: Path | None = Path(os.path.expanduser(table_file)).absolute() if table_file else None
 

@@ -387,6 +387,14 @@ def test_one_file_one_learner(ros, tmp_path: Path) -> None:
     _make({"table_file": str(path)}).destroy_node()  # the lock went with the node
 
 
+def test_a_table_file_with_a_nul_byte_is_a_config_error(ros) -> None:
+    from nerd_herd_ros.params import ConfigError
+
+    # A params file can write "a\0b" (YAML escape); os calls refuse it with a bare ValueError (a traceback).
+    with pytest.raises(ConfigError, match="table_file"):
+        _make({"table_file": "robot\x00.json"})
+
+
 def test_defaults_from_the_namespace(ros, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from rclpy.parameter import Parameter
 
