@@ -71,7 +71,6 @@ from nav_msgs.msg import Odometry
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8MultiArray
 
@@ -79,7 +78,7 @@ from nerd_herd_ros import topics
 from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value
-from nerd_herd_ros.ros.run import run_node
+from nerd_herd_ros.ros.run import run_node, user_args
 
 ARENA_FRAME = "arena"
 SENSOR_PUB_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -391,11 +390,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    if "--radio-relay" in remove_ros_args(argv)[1:]:
+    if "--radio-relay" in user_args("adapter_node", argv):
         from adapter_node import radio_relay
 
         return radio_relay.main([a for a in argv if a != "--radio-relay"])
-    parse_args(remove_ros_args(argv)[1:])
+    parse_args(user_args("adapter_node", argv))
 
     def stop(node: AdapterNode) -> None:
         if rclpy.ok():

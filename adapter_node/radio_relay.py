@@ -28,14 +28,13 @@ import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import UInt8MultiArray
 
 from nerd_herd_ros import topics
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value
-from nerd_herd_ros.ros.run import run_node
+from nerd_herd_ros.ros.run import run_node, user_args
 
 QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
@@ -106,7 +105,7 @@ def main(args: list[str] | None = None) -> int:
         description="Forward every robot's radio/tx packet to the radio/rx of the other robots within range.",
         epilog="ROS parameters:\n" + "\n".join(f"  {k} (default {v[0]!r}): {v[1]}" for k, v in PARAMETERS.items()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
-    ).parse_args(remove_ros_args(argv)[1:])
+    ).parse_args(user_args("radio_relay", argv))
     return run_node("radio_relay", argv, RadioRelay)
 
 

@@ -29,7 +29,6 @@ import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy, qos_profile_sensor_data
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, Float32MultiArray, String, UInt8MultiArray
 
@@ -43,7 +42,7 @@ from nerd_herd_ros.radio import PACKET_LEN, split_payload
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
-from nerd_herd_ros.ros.run import run_node
+from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import seconds_reader, to_seconds, to_time
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -296,7 +295,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    parse_args(remove_ros_args(argv)[1:])
+    parse_args(user_args("behavior_node", argv))
     return run_node("behavior_node", argv, BehaviorNode)
 
 

@@ -60,7 +60,6 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float32MultiArray, String, UInt8MultiArray
 
 from nerd_herd_ros import topics
@@ -71,7 +70,7 @@ from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.rng import robot_stream
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read
-from nerd_herd_ros.ros.run import run_node
+from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import seconds_reader
 
 NODE_NAME = "learner_node"
@@ -503,7 +502,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    parse_args(remove_ros_args(argv)[1:])
+    parse_args(user_args(NODE_NAME, argv))
     return run_node(NODE_NAME, argv, LearnerNode, summary=False,
                     errors={ConfigError: EXIT_CONFIG, TableFileRejected: EXIT_TABLE_FILE})
 

@@ -28,7 +28,6 @@ from geometry_msgs.msg import Pose, PoseArray, TwistStamped
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.task import Future
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8MultiArray
@@ -40,7 +39,7 @@ from nerd_herd_ros.params import leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert, markers
 from nerd_herd_ros.ros.params import declare, declare_value, read
-from nerd_herd_ros.ros.run import run_node
+from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import to_seconds, to_time
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.simulator import Simulator
@@ -340,7 +339,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    parse_args(remove_ros_args(argv)[1:])
+    parse_args(user_args("sim_node", argv))
 
     def spin(node: SimNode) -> None:
         while rclpy.ok() and not node.done:

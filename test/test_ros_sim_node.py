@@ -211,6 +211,17 @@ def test_bad_config_fails_naming_the_field(ros, arg: str, field: str) -> None:
     assert field in res.stderr
 
 
+@pytest.mark.parametrize("contents", [None, "x: [1, 2\n", "/**:\n  ros__parameters:\n    duration: [1, a]\n"])
+def test_missing_or_unparsable_params_file_is_one_line_and_exit_2(ros, tmp_path, contents: str | None) -> None:
+    path = tmp_path / "sim.yaml"
+    if contents is not None:
+        path.write_text(contents)
+    res = _run_node("--params-file", str(path))
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr and str(path) in res.stderr
+    assert res.stderr.startswith("sim_node: invalid configuration:")
+
+
 def test_unplaceable_world_fails(ros) -> None:
     res = _run_node("-p", "robots.count:=400", "-p", "arena.width:=2.0", "-p", "arena.height:=2.0",
                     "-p", "arena.home:=[0.0,0.0,1.0,1.0]", "-p", "pucks.pile:=[1.5,1.5,0.3]")

@@ -16,7 +16,9 @@ from typing import TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
 
 from nerd_herd_ros.params import ConfigError
 
@@ -25,6 +27,20 @@ EXIT_CONFIG = 2
 
 
 N = TypeVar("N", bound=Node)
+
+
+def user_args(name: str, argv: list[str]) -> list[str]:
+    """``argv`` without the program name and the ROS arguments, for the node's argparse.
+
+    rcl parses the ROS arguments here, params files included: one that is
+    missing or not valid YAML, or a malformed ``-p`` rule, prints one line and
+    exits with :data:`EXIT_CONFIG` instead of a traceback.
+    """
+    try:
+        return remove_ros_args(argv)[1:]
+    except _rclpy.RCLInvalidROSArgsError as exc:
+        print(f"{name}: invalid configuration: {str(exc).splitlines()[0]}", file=sys.stderr)
+        raise SystemExit(EXIT_CONFIG) from None
 
 
 def run_node(
