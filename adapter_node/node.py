@@ -13,7 +13,8 @@ topics sim_node would publish, so the controllers cannot tell the difference:
   tips), reported as +inf when nothing is within ``max_range`` (0.30 m: the
   thesis's IR range).  Returns that are NaN, inf or outside the scan's
   [range_min, range_max] are no return.  ``laser_yaw`` is the yaw of the laser
-  frame in the robot's frame (0 for TurtleBot3's LDS).  The stamp is the scan's.
+  frame in the robot's frame (0 for TurtleBot3's LDS).  The stamp is the scan's (the
+  adapter's clock for an unstamped scan: behavior_node ticks once per new ir stamp).
 * ``scan`` -> ``switches`` (one message per scan, 11 elements 0/1):
 
   ======================  ====================================================
@@ -280,8 +281,9 @@ class AdapterNode(Node):
         ir = ir_from_laser(ranges, angles, self.left, self.right, float(self.p["max_range"]),
                            float(self.p["range_offset"]))
         half = 0.5 * abs(self.left[0] - self.right[0])
-        self.pub_ir.publish(convert.ir_scan(msg.header.stamp, self.p["ir_frame"], ir, half,
-                                            float(self.p["max_range"])))
+        stamp = msg.header.stamp
+        stamp = stamp if (stamp.sec or stamp.nanosec) else self.get_clock().now().to_msg()
+        self.pub_ir.publish(convert.ir_scan(stamp, self.p["ir_frame"], ir, half, float(self.p["max_range"])))
         bumps = bumps_from_laser(ranges, angles, float(self.p["bump_distance"]))
         self.pub_sw.publish(convert.switches_msg(switches_row(bumps, self.cliff, self.holding)))
         self.scans += 1

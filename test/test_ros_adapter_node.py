@@ -319,6 +319,32 @@ def test_radio_relay_forwards_within_range(ros, executor) -> None:
     assert _spin_until(executor, lambda: relay.rejected == 1)
 
 
+def test_unstamped_scans_keep_behavior_node_ticking(ros) -> None:
+    """A laser driver that leaves the stamp at zero: the ir carries the adapter's clock (as an unstamped pose
+    does), so behavior_node, which ticks once per new ir stamp, does not answer the first scan only."""
+    from builtin_interfaces.msg import Time
+
+    from adapter_node.node import AdapterNode
+    from behavior_node.node import BehaviorNode
+
+    adapter = AdapterNode(namespace="robot_7")
+    behavior = BehaviorNode(namespace="robot_7", parameter_overrides=_params({"task": "safe_wander"}))
+    try:
+        adapter.pub_ir, adapter.pub_sw = _Spy(), _Spy()
+        for _ in range(3):
+            adapter._on_scan(_tb3_scan(Time(), {}))
+            time.sleep(0.01)
+        stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in adapter.pub_ir.msgs]
+        assert all(s != (0, 0) for s in stamps) and stamps == sorted(set(stamps))
+        for ir, sw in zip(adapter.pub_ir.msgs, adapter.pub_sw.msgs, strict=True):
+            behavior._on_ir(ir)
+            behavior._on_switches(sw)
+        assert behavior.ticks == 3
+    finally:
+        adapter.destroy_node()
+        behavior.destroy_node()
+
+
 def test_turtlebot_like_base_drives_behavior_node_through_the_adapter(ros, executor) -> None:
     """Base topics in /robot_2/base (as the docs' TurtleBot3 example), adapter + behavior_node, no simulator:
     a laser return on the front left makes the base turn right."""
