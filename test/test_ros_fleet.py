@@ -71,3 +71,13 @@ def test_multi_process_fleet_summary_covers_the_whole_run(ros, tmp_path: Path, m
     assert matched_at_spawn == [True, True]
     assert result.sim_time == pytest.approx(duration)
     assert result.status.get("sim_time") is not None
+
+
+def test_fleet_command_draws_the_picture_it_was_asked_for(ros, tmp_path: Path) -> None:
+    from nerd_herd_ros.cli import main
+
+    bag, picture = tmp_path / "bag", tmp_path / "run.png"
+    code = main(["fleet", "--robots", "2", "--duration", "1", "--task", "safe_wander", "--quiet",
+                 "--record", str(bag), "--picture", str(picture)])
+    assert code == 0
+    assert picture.stat().st_size > 0  # fleet.picture was accepted and then silently never drawn

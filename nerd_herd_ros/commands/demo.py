@@ -47,12 +47,9 @@ def run(args: argparse.Namespace) -> int:
     result = Fleet(ff, progress=not args.quiet).run()
     print(result.text())
     if picture and result.bag:
-        from nerd_herd_ros.viz.bagread import read_ground_truth
-        from nerd_herd_ros.viz.rtv import render_still
+        from nerd_herd_ros.commands.fleet import draw_picture
 
-        gt = read_ground_truth(result.bag)
-        render_still(gt.arena, gt.run, picture)
-        print(f"picture: {picture} (Real Time Viewer style; `nerd_herd view {result.bag} --gif` animates it)")
+        draw_picture(result.bag, picture)
     return 1 if result.failures else (130 if result.interrupted else 0)
 
 

@@ -35,4 +35,16 @@ def run(args: argparse.Namespace) -> int:
     ff = load_fleet(args.config, overrides)
     result = Fleet(ff, progress=not args.quiet).run()
     print(result.text())
+    if ff.fleet.picture and result.bag:
+        draw_picture(result.bag, ff.fleet.picture)
     return 1 if result.failures else (130 if result.interrupted else 0)
+
+
+def draw_picture(bag: str, picture: str) -> None:
+    """Render the recorded run ``bag`` to the PNG ``picture`` (fleet.picture)."""
+    from nerd_herd_ros.viz.bagread import read_ground_truth
+    from nerd_herd_ros.viz.rtv import render_still
+
+    gt = read_ground_truth(bag)
+    render_still(gt.arena, gt.run, picture)
+    print(f"picture: {picture} (Real Time Viewer style; `nerd_herd view {bag} --gif` animates it)")
