@@ -81,3 +81,28 @@ def test_fleet_command_draws_the_picture_it_was_asked_for(ros, tmp_path: Path) -
                  "--record", str(bag), "--picture", str(picture)])
     assert code == 0
     assert picture.stat().st_size > 0  # fleet.picture was accepted and then silently never drawn
+
+
+def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Path) -> None:
+    """The simulator must not run ahead of the monitor and the recorder: a short run used to end before they
+    had discovered its topics (simulated 0.0 s, an empty bag, exit 0)."""
+    from nerd_herd_ros.bag.reader import iter_messages
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros.fleet import Fleet
+
+    n, duration = 2, 2.0
+    bag = tmp_path / "bag"
+    ff = load_fleet(None, {"robots": n, "task": "safe_wander", "duration": duration, "processes": "multi",
+                           "record": str(bag)})
+    result = Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
+
+    assert not result.failures and not result.interrupted
+    assert result.sim_time == pytest.approx(duration)
+    dt = 1.0 / ff.world_config().sensors.rate
+    names = {f"/robot_{i}/ir" for i in range(n)} | {"/clock"}
+    seen: dict[str, set[int]] = {name: set() for name in names}
+    for msg in iter_messages(bag, topics=names):
+        if msg.publish_time > 0:
+            seen[msg.topic].add(msg.publish_time)
+    for name in names:
+        assert len(seen[name]) == round(duration / dt), name

@@ -42,8 +42,9 @@ from nerd_herd_ros.fleet import FleetFile
 from nerd_herd_ros.headless import behavior_time_lines
 from nerd_herd_ros.params import flatten
 
-#: Multi-process fleets: longest wait (s) for the monitor to match sim_node before the robots are started.
-MONITOR_MATCH_TIMEOUT = 10.0
+#: processes=multi: longest wall wait for the simulator's topics before the robots start (below its startup_timeout).
+SIM_TOPICS_WAIT = 20.0
+
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -284,6 +285,23 @@ class Fleet:
                 node.destroy_node()
             executor.shutdown()
 
+    def _await_topics(self, executor: Executor, monitor: FleetMonitor, sim_proc: subprocess.Popen[bytes],
+                      n: int) -> None:
+        """Spin until the monitor sees the simulator's /clock and status and the recorder (if any) has
+        subscribed to every simulator topic it records, or the simulator exited, or SIM_TOPICS_WAIT s passed."""
+        wanted = [topics.CLOCK, topics.GT_STATUS, *(topics.robot_topic(i, topics.IR) for i in range(n)),
+                  *(topics.robot_topic(i, topics.SWITCHES) for i in range(n))]
+        deadline = time.monotonic() + SIM_TOPICS_WAIT
+        while sim_proc.poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if not monitor.hears_simulator():
+                continue
+            if self.recorder is not None:
+                self.recorder.discover()
+                if not {t for t in wanted if self.recorder.matches(t)} <= set(self.recorder.topics):
+                    continue
+            break
+
     def _run_multi_process(self) -> None:
         ff = self.ff
         n = ff.fleet.robots
@@ -296,11 +314,10 @@ class Fleet:
         start = time.monotonic()
         try:
             procs.append(("sim_node", _spawn("sim_node", tmp / "sim.yaml", "sim_node", None, sim_parameters(ff))))
-            # The robots' first commands start a lockstep run: let the monitor match sim_node first, or a run
-            # shorter than DDS discovery ends before the monitor hears any of it.
-            deadline = time.monotonic() + MONITOR_MATCH_TIMEOUT
-            while procs[0][1].poll() is None and time.monotonic() < deadline and not monitor.hears_simulator():
-                executor.spin_once(timeout_sec=0.05)
+            # The simulator waits in start-up for every robot's first command, not for this process: only once
+            # the monitor and the recorder see its topics may the robots start (else a short run can be over
+            # before they discover it: nothing recorded, "simulated 0.0 s").
+            self._await_topics(executor, monitor, procs[0][1], n)
             for i in range(n):
                 ns = topics.robot_namespace(i)
                 procs.append((f"{ns}/behavior_node", _spawn("behavior_node", tmp / f"behavior_{i}.yaml",
@@ -317,6 +334,8 @@ class Fleet:
                     executor.spin_once(timeout_sec=0.05)
                     if monitor.t <= 0.0:
                         start = time.monotonic()  # the run starts when simulated time does (after start-up)
+                        if self.recorder is not None:
+                            self.recorder.discover()  # the robots' topics, as soon as their nodes are up
                     for name, p in procs[1:]:
                         if p.poll() is not None and name not in reported:
                             reported.add(name)
