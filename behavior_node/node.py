@@ -152,6 +152,10 @@ class BehaviorNode(Node):
         if not np.all(np.isfinite(pose)):
             self._reject("position", ValueError(f"non-finite pose {pose.tolist()}"))
             return
+        q = msg.pose.pose.orientation
+        if (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 0.0):  # no heading (adapter_node drops these too)
+            self._reject("position", ValueError("zero quaternion: the pose has no orientation"))
+            return
         self.pose[0] = pose
         self.pose_t[0] = to_seconds(msg.header.stamp)
         self.pose_new = True

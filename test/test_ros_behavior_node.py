@@ -110,6 +110,28 @@ def test_bad_radio_payload_and_nan_position_are_dropped(ros, executor) -> None:
     assert node.rejected["position"] >= 1
 
 
+def test_a_position_without_orientation_is_dropped(ros) -> None:
+    """A zero quaternion (e.g. a localisation that fills in only x and y) has no heading: rejected and
+    counted, as adapter_node does, instead of taken as heading 0."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    try:
+        msg = PoseWithCovarianceStamped()
+        msg.pose.pose.position.x, msg.pose.pose.position.y = 1.0, 2.0
+        msg.pose.pose.orientation.w = 0.0
+        node._on_pose(msg)
+        assert node.rejected["position"] == 1 and not node.pose_new
+        assert np.isnan(node.pose).all()
+        msg.pose.pose.orientation.w = 1.0
+        node._on_pose(msg)
+        assert node.rejected["position"] == 1 and node.pose_new
+    finally:
+        node.destroy_node()
+
+
 def test_namespace_gives_the_robot_id(ros) -> None:
     from behavior_node.node import robot_id_from_namespace
 
