@@ -240,7 +240,10 @@ class LearnerNode(Node):
         if not os.access(path.parent, os.W_OK | os.X_OK):
             raise ConfigError(f"table_file: the directory {path.parent} is not writable")
         lock = path.with_name(path.name + ".lock")
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:  # e.g. left by another user without write permission
+            raise TableFileRejected(f"{path}: cannot open the lock file {lock} ({exc.strerror})") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

@@ -387,6 +387,15 @@ def test_one_file_one_learner(ros, tmp_path: Path) -> None:
     _make({"table_file": str(path)}).destroy_node()  # the lock went with the node
 
 
+def test_an_unusable_lock_file_is_a_rejection_not_a_traceback(ros, tmp_path: Path) -> None:
+    from learner_node.node import TableFileRejected
+
+    path = tmp_path / "t.json"
+    (tmp_path / "t.json.lock").mkdir()  # or a file another user left without write permission
+    with pytest.raises(TableFileRejected, match="lock"):
+        _make({"table_file": str(path)})
+
+
 def test_a_table_file_with_a_nul_byte_is_a_config_error(ros) -> None:
     from nerd_herd_ros.params import ConfigError
 
