@@ -15,6 +15,8 @@ topics sim_node would publish, so the controllers cannot tell the difference:
   [range_min, range_max] are no return.  ``laser_yaw`` is the yaw of the laser
   frame in the robot's frame (0 for TurtleBot3's LDS).  The stamp is the scan's (the
   adapter's clock for an unstamped scan: behavior_node ticks once per new ir stamp).
+  A scan without ranges, with a non-finite angle_min / angle_increment or a NaN
+  range_min / range_max is dropped and counted (it would read as free space).
 * ``scan`` -> ``switches`` (one message per scan, 11 elements 0/1):
 
   ======================  ====================================================
@@ -271,10 +273,16 @@ class AdapterNode(Node):
 
     # -- laser -> ir + switches -----------------------------------------------------------------------
     def _on_scan(self, msg: LaserScan) -> None:
+        problem = None
         if not msg.ranges:
+            problem = "scan without ranges"
+        elif not (math.isfinite(msg.angle_min) and math.isfinite(msg.angle_increment)):
+            problem = f"scan with angle_min {msg.angle_min}, angle_increment {msg.angle_increment}"
+        elif math.isnan(msg.range_min) or math.isnan(msg.range_max):  # every return would read as nothing
+            problem = f"scan with range_min {msg.range_min}, range_max {msg.range_max}"
+        if problem is not None:
             self.dropped_scans += 1
-            self.get_logger().warning(f"scan without ranges dropped; {self.dropped_scans} so far",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(f"{problem} dropped; {self.dropped_scans} so far", throttle_duration_sec=5.0)
             return
         ranges = valid_ranges(msg)
         angles = beam_angles(msg, float(self.p["laser_yaw"]))
@@ -371,8 +379,8 @@ class AdapterNode(Node):
 
     def summary(self) -> str:
         return (f"adapter_node: {self.scans} scans, {self.commands} commands passed ({self.clamped_commands} "
-                f"clamped, {self.dropped_commands} non-finite dropped), {self.dropped_poses} poses dropped, "
-                f"{self.watchdog_stops} watchdog stops")
+                f"clamped, {self.dropped_commands} non-finite dropped), {self.dropped_scans} scans and "
+                f"{self.dropped_poses} poses dropped, {self.watchdog_stops} watchdog stops")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

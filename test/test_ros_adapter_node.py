@@ -319,6 +319,24 @@ def test_radio_relay_forwards_within_range(ros, executor) -> None:
     assert _spin_until(executor, lambda: relay.rejected == 1)
 
 
+@pytest.mark.parametrize("field", ["angle_min", "angle_increment", "range_min", "range_max"])
+def test_a_scan_with_a_nan_geometry_is_dropped_not_read_as_free_space(ros, field: str) -> None:
+    from builtin_interfaces.msg import Time
+
+    from adapter_node.node import AdapterNode
+
+    adapter = AdapterNode(namespace="robot_6")
+    try:
+        adapter.pub_ir, adapter.pub_sw = _Spy(), _Spy()
+        scan = _tb3_scan(Time(sec=1), {d: 0.05 for d in range(0, 30)})  # an obstacle right in front, left
+        setattr(scan, field, math.nan)
+        adapter._on_scan(scan)
+        assert adapter.dropped_scans == 1 and adapter.scans == 0
+        assert adapter.pub_ir.msgs == [] and adapter.pub_sw.msgs == []  # not "nothing near"
+    finally:
+        adapter.destroy_node()
+
+
 def test_unstamped_scans_keep_behavior_node_ticking(ros) -> None:
     """A laser driver that leaves the stamp at zero: the ir carries the adapter's clock (as an unstamped pose
     does), so behavior_node, which ticks once per new ir stamp, does not answer the first scan only."""
