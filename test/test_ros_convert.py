@@ -35,3 +35,15 @@ def test_switches_round_trip() -> None:
 def test_malformed_switches_are_rejected(data: list[int], label: str | None, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         convert.switches_from_msg(_switches(data, label))
+
+
+@pytest.mark.parametrize("field", ["range_min", "range_max"])
+def test_an_ir_scan_with_a_nan_range_limit_is_rejected(field: str) -> None:
+    """Every reading would compare false against a NaN limit and read as 'nothing' (free space)."""
+    from builtin_interfaces.msg import Time
+
+    msg = convert.ir_scan(Time(sec=1), "base_link", np.array([0.05, 0.05]), 0.3, 0.3)
+    assert convert.ir_from_scan(msg) == pytest.approx([0.05, 0.05])  # float32 fields
+    setattr(msg, field, float("nan"))
+    with pytest.raises(ValueError, match=field):
+        convert.ir_from_scan(msg)

@@ -36,11 +36,16 @@ def ir_scan(stamp: Time, frame: str, ranges: np.ndarray, half_angle: float, rang
 
 
 def ir_from_scan(msg: LaserScan) -> np.ndarray:
-    """``[left, right]`` ranges from a 2-beam IR scan; values beyond range_max or NaN read as nothing (inf)."""
+    """``[left, right]`` ranges from a 2-beam IR scan; values beyond range_max or NaN read as nothing (inf).
+
+    Raises ValueError for a scan without 2 beams or with a NaN range_min / range_max.
+    """
     ranges = msg.ranges
     if len(ranges) != 2:
         raise ValueError(f"IR scan must have 2 beams, got {len(ranges)}")
     lo, hi = msg.range_min, msg.range_max
+    if math.isnan(lo) or math.isnan(hi):  # every reading would read as nothing
+        raise ValueError(f"IR scan range_min {lo} / range_max {hi} must not be NaN")
     right, left = float(ranges[0]), float(ranges[1])
     # Plain floats, not numpy: two values per message, once per control tick and robot.
     return np.array([left if math.isfinite(left) and lo <= left <= hi else math.inf,
