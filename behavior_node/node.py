@@ -52,6 +52,10 @@ _NS_ID = re.compile(r"robot_(\d+)$")
 #: Sensor stamps this far (s) behind the last tick are a clock jump, not a re-sent or late message.
 CLOCK_JUMP = 1.0
 
+#: radio/rx messages kept for the next control tick; while no tick runs (sensors silent) older ones are dropped.
+RX_BACKLOG = 1000
+
+
 def robot_id_from_namespace(namespace: str) -> int | None:
     """``/robot_7`` -> 7; ``None`` if the namespace is not a robot's."""
     m = _NS_ID.search(namespace.rstrip("/"))
@@ -113,7 +117,7 @@ class BehaviorNode(Node):
         self.last_tick = -math.inf
         self.last_sensor_time = -math.inf
         self.stopped_stale = False
-        self.rejected = {"ir": 0, "switches": 0, "position": 0, "radio": 0, "selected": 0}
+        self.rejected = {"ir": 0, "switches": 0, "position": 0, "radio": 0, "radio_backlog": 0, "selected": 0}
         self.ticks = 0
         self._packets_before = (0, 0)  # radio packets accepted, rejected by controllers replaced after clock jumps
         self._fresh_state()
@@ -165,6 +169,10 @@ class BehaviorNode(Node):
         if extra:
             self._reject("radio", ValueError(f"{extra} trailing bytes (packets are {PACKET_LEN} bytes)"))
         if packets.shape[0]:
+            if len(self.rx) >= RX_BACKLOG:
+                old = self.rx.pop(0)
+                self._reject("radio_backlog", ValueError(f"{old.shape[0]} packets older than the last "
+                                                         f"{RX_BACKLOG} radio messages, no control tick since"))
             self.rx.append(packets)
 
     def _on_selected(self, msg: String) -> None:

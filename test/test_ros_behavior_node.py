@@ -132,6 +132,26 @@ def test_a_position_without_orientation_is_dropped(ros) -> None:
         node.destroy_node()
 
 
+def test_radio_backlog_without_sensor_ticks_is_bounded_and_counted(ros) -> None:
+    """The radio keeps delivering while the sensors are silent: what waits for the next tick is bounded
+    (the oldest messages are dropped and counted), not a list that grows for as long as the outage lasts."""
+    from behavior_node.node import RX_BACKLOG, BehaviorNode
+    from nerd_herd_ros import radio
+    from nerd_herd_ros.ros import convert
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    try:
+        packet = radio.encode([1], [(1.0, 1.0)], [0])[0].tobytes()
+        for _ in range(RX_BACKLOG + 50):
+            node._on_rx(convert.bytes_msg(packet))
+        assert len(node.rx) == RX_BACKLOG
+        assert node.rejected["radio_backlog"] == 50
+        _sensor_tick(node, 1.0)
+        assert node.rx == [] and node.ticks == 1
+    finally:
+        node.destroy_node()
+
+
 def test_namespace_gives_the_robot_id(ros) -> None:
     from behavior_node.node import robot_id_from_namespace
 
