@@ -146,10 +146,13 @@ class Decoded:
 
 
 def decode(packets: np.ndarray) -> Decoded:
-    """Decode ``(m, PACKET_LEN)`` raw packets; invalid rows are flagged, not raised."""
+    """Decode ``(m, PACKET_LEN)`` raw packets (or a flat buffer of whole packets); invalid rows are flagged,
+    not raised.  An array of another shape is a ``ValueError`` (its rows are not packets)."""
     packets = np.asarray(packets, dtype=np.uint8)
-    if packets.ndim != 2 or packets.shape[1] != PACKET_LEN:
+    if packets.ndim == 1 and packets.shape[0] % PACKET_LEN == 0:
         packets = packets.reshape(-1, PACKET_LEN)
+    if packets.ndim != 2 or packets.shape[1] != PACKET_LEN:
+        raise ValueError(f"radio.decode: expected (m, {PACKET_LEN}) packets, got an array of shape {packets.shape}")
     m = packets.shape[0]
     valid = (packets[:, 0] == MAGIC) & (crc8(packets[:, :8]) == packets[:, 8])
     ids = np.ascontiguousarray(packets[:, 1:3]).view("<u2").reshape(m).astype(np.int64)

@@ -190,6 +190,18 @@ def test_every_single_byte_corruption_is_detected() -> None:
     assert not decode(np.array(bad)).valid.any()
 
 
+@pytest.mark.parametrize("shape", [(9, 10), (2, 8), (10,), (1, 2, 9)])
+def test_decode_refuses_arrays_that_are_not_packets(shape: tuple[int, ...]) -> None:
+    """Rows of the wrong width are not re-cut into 9-byte packets ((9, 10) used to decode as 10 packets)."""
+    with pytest.raises(ValueError, match="radio.decode"):
+        decode(np.zeros(shape, dtype=np.uint8))
+
+
+def test_decode_accepts_a_flat_buffer_of_whole_packets() -> None:
+    pk = encode(np.array([1, 2]), np.ones((2, 2)), np.zeros(2))
+    assert decode(pk.ravel()).ids.tolist() == [1, 2]
+
+
 def test_encode_rejects_nan_positions() -> None:
     with pytest.raises(ValueError):
         encode(np.array([1]), np.array([[np.nan, 0.0]]), np.array([0]))
