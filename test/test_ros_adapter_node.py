@@ -418,3 +418,37 @@ def test_every_parameter_is_documented(ros) -> None:
     doc = (Path(__file__).resolve().parent.parent / "docs" / "real_robots.md").read_text(encoding="utf-8")
     missing = [name for name in (*node.PARAMETERS, *radio_relay.PARAMETERS) if f"`{name}`" not in doc]
     assert not missing, f"not in docs/real_robots.md: {missing}"
+
+
+def test_ctrl_c_sends_the_base_one_zero_command(ros, executor) -> None:
+    """adapter_node stops the base on shutdown; with rclpy's SIGINT handler the context was already shut
+    down when that ran, so nothing was sent and the base kept its last command."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from geometry_msgs.msg import Twist, TwistStamped
+    from rclpy.node import Node
+
+    probe = Node("sigint_probe")
+    executor.add_node(probe)
+    got: list[Twist] = []
+    probe.create_subscription(Twist, "/robot_5/base_cmd_vel", got.append, 10)
+    pub = probe.create_publisher(TwistStamped, "/robot_5/cmd_vel", 10)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
+    proc = subprocess.Popen([sys.executable, "-m", "adapter_node.node", "--ros-args", "-r", "__ns:=/robot_5",
+                             "-p", "command_timeout:=30.0"], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert _spin_until(executor, lambda: got, timeout=20.0, every=lambda: pub.publish(_cmd(0.1, 0.0)))
+        assert got[-1].linear.x == pytest.approx(0.1)
+        _spin_until(executor, lambda: False, timeout=0.3)  # commands still in flight
+        proc.send_signal(signal.SIGINT)
+        assert _spin_until(executor, lambda: got[-1].linear.x == 0.0, timeout=5.0)
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()

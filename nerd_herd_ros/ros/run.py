@@ -10,6 +10,7 @@ a rejected file) print one line and give the exit code, never a traceback.
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Mapping
 from typing import TypeVar
@@ -18,6 +19,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from nerd_herd_ros.params import ConfigError
@@ -63,11 +65,17 @@ def run_node(
         errors: expected exception types and their exit codes; a ``ConfigError``
             prints as "invalid configuration", others as their message.
             Defaults to ``{ConfigError: EXIT_CONFIG}``.
-        before_destroy: called with the node before it is destroyed (e.g. stop the base).
+        before_destroy: called with the node before it is destroyed (e.g. stop the base), with the context
+            still up: SIGINT and SIGTERM then end the spin as a KeyboardInterrupt instead of through rclpy's
+            signal handler, which shuts the context down first (nothing could be published any more).
         summary: print the node's ``summary()`` when it ends.
     """
     expected = dict(errors) if errors is not None else {ConfigError: EXIT_CONFIG}
-    rclpy.init(args=argv)
+    if before_destroy is None:
+        rclpy.init(args=argv)
+    else:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
     node: N | None = None
     code = 0
     try:
