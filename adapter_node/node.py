@@ -311,7 +311,14 @@ class AdapterNode(Node):
             self.get_logger().warning(f"non-finite or invalid pose dropped; {self.dropped_poses} so far",
                                       throttle_duration_sec=5.0)
             return
-        self.pose = to_arena(p.x, p.y, yaw_of(q), self.origin)
+        with np.errstate(over="ignore", invalid="ignore"):
+            pose = to_arena(p.x, p.y, yaw_of(q), self.origin)
+        if not np.all(np.isfinite(pose)):  # finite, but too large for the transform (inf / NaN after it)
+            self.dropped_poses += 1
+            self.get_logger().warning(f"pose {values} overflows in the arena frame, dropped; {self.dropped_poses} "
+                                      f"so far", throttle_duration_sec=5.0)
+            return
+        self.pose = pose
         stamp = header.stamp
         self.pose_stamp = stamp if (stamp.sec or stamp.nanosec) else self.get_clock().now().to_msg()
         self.pose_new = True

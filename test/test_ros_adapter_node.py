@@ -337,6 +337,29 @@ def test_a_scan_with_a_nan_geometry_is_dropped_not_read_as_free_space(ros, field
         adapter.destroy_node()
 
 
+@pytest.mark.parametrize(("xyz", "quat"), [((1.7e308, 1.7e308), (0.0, 0.0, 0.0, 1.0)),
+                                          ((1.0, 1.0), (1e200, -1e200, 1e200, 1e200))])
+def test_a_pose_that_overflows_in_the_arena_frame_is_dropped(ros, xyz, quat) -> None:
+    """Finite in the source frame, inf (a huge position rotated) or NaN (a huge quaternion's yaw) after the
+    transform: dropped and counted here, not published as a non-finite position."""
+    from nav_msgs.msg import Odometry
+
+    from adapter_node.node import AdapterNode
+
+    adapter = AdapterNode(namespace="robot_6", parameter_overrides=_params({"position_rate": 0.0,
+                                                                          "arena_yaw": math.pi / 4}))
+    try:
+        adapter.pub_pose = _Spy()
+        odom = Odometry()
+        odom.pose.pose.position.x, odom.pose.pose.position.y = xyz
+        o = odom.pose.pose.orientation
+        o.x, o.y, o.z, o.w = quat
+        adapter._on_pose(odom.header, odom.pose.pose)
+        assert adapter.pub_pose.msgs == [] and adapter.dropped_poses == 1
+    finally:
+        adapter.destroy_node()
+
+
 def test_unstamped_scans_keep_behavior_node_ticking(ros) -> None:
     """A laser driver that leaves the stamp at zero: the ir carries the adapter's clock (as an unstamped pose
     does), so behavior_node, which ticks once per new ir stamp, does not answer the first scan only."""
