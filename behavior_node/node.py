@@ -92,6 +92,7 @@ class BehaviorNode(Node):
             raise ConfigError(f"robot_id: {exc}") from exc
         self._selected: int | None = None  # the learner's last selection (learned task), kept over a restart
         self.clock_jumps = 0
+        self.repeated_stamps = 0  # sensor pairs not answered: their stamp was answered already (or is late)
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -192,6 +193,7 @@ class BehaviorNode(Node):
         stamp = self.ir_stamp
         if stamp <= self.last_tick:
             if stamp > self.last_tick - CLOCK_JUMP:
+                self.repeated_stamps += 1
                 return  # the simulator re-sent a tick we answered already (or a late one arrived)
             self._restart_after_clock_jump(stamp)
         self.last_tick = stamp
@@ -289,7 +291,7 @@ class BehaviorNode(Node):
         accepted, rejected = self._packets()
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
                 f"{accepted} rejected {rejected}, dropped messages {self.rejected}, "
-                f"{self.clock_jumps} clock jumps")
+                f"{self.repeated_stamps} sensor pairs with an answered stamp ignored, {self.clock_jumps} clock jumps")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

@@ -204,6 +204,7 @@ def test_time_going_backwards_restarts_the_controller_and_keeps_the_selection(ro
         _sensor_tick(node, 104.9)  # the same stamp again (a re-sent tick) is not answered twice
         _sensor_tick(node, 104.5)  # nor a late one
         assert node.ticks == 50 and node.clock_jumps == 0
+        assert node.repeated_stamps == 2 and "2 sensor pairs with an answered stamp" in node.summary()  # counted
         old = node.ctrl
         for k in range(20):  # the simulator restarted: time begins again at 0
             _sensor_tick(node, 0.1 * k)
