@@ -260,11 +260,11 @@ class LearnerNode(Node):
             except FileNotFoundError:
                 return "start_fresh, no previous file"
             except LearnerFileError as exc:
-                moved = quarantine(path)
+                moved = self._move_aside(path, quarantine)
                 log.warning(f"start_fresh: the table file {path} was unusable ({exc.problem}); "
                             f"quarantined it as {moved.name}; STARTING WITH A FRESH TABLE")
                 return f"start_fresh, unusable file quarantined as {moved.name}"
-            moved = set_aside(path, "set-aside")
+            moved = self._move_aside(path, lambda p: set_aside(p, "set-aside"))
             log.warning(f"start_fresh: set the existing {snap.strategy} table ({int(snap.visits.sum())} ticks of "
                         f"learning) aside as {moved.name}; STARTING WITH A FRESH TABLE")
             return f"start_fresh, previous table set aside as {moved.name}"
@@ -284,6 +284,16 @@ class LearnerNode(Node):
         visits = int(self.learner.visits()[0].sum())
         log.info(f"restored the learned table from {path}: {visits} ticks of learning, {pc:.0f} % of Table 8.1")
         return f"restored, {pc:.0f} % correct"
+
+    @staticmethod
+    def _move_aside(path: Path, move: Any) -> Path:
+        """``move(path)`` for start_fresh; a file that cannot be moved (e.g. another user's in a sticky
+        directory) stops the node with the file untouched."""
+        try:
+            return move(path)
+        except OSError as exc:
+            raise TableFileRejected(f"start_fresh: cannot move the table file {path} aside ({exc.strerror}); "
+                                    f"it is left untouched") from None
 
     def _release_lock(self) -> None:
         if self._lock_fd is not None:

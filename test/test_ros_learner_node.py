@@ -374,6 +374,29 @@ def test_start_fresh_sets_a_valid_table_aside(ros, tmp_path: Path) -> None:
     np.testing.assert_allclose(read_snapshot(path).table, INITIAL)
 
 
+@pytest.mark.parametrize("contents", ["not json", None])
+def test_start_fresh_that_cannot_move_the_file_aside_is_a_rejection(ros, tmp_path: Path, contents,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """E.g. another user's table in a sticky /tmp: rename fails with EPERM; a clear refusal (exit 3),
+    the file untouched, not an OSError traceback."""
+    from learner_node.node import TableFileRejected
+
+    path = tmp_path / "t.json"
+    if contents is None:
+        _make({"table_file": str(path)}).destroy_node()  # a valid table
+    else:
+        path.write_text(contents)
+    before = path.read_bytes()
+
+    def refuse(src, dst):  # noqa: ANN001, ANN202
+        raise PermissionError(1, "Operation not permitted", str(src))
+
+    monkeypatch.setattr(os, "rename", refuse)
+    with pytest.raises(TableFileRejected, match="start_fresh"):
+        _make({"table_file": str(path), "start_fresh": True})
+    assert path.read_bytes() == before
+
+
 def test_one_file_one_learner(ros, tmp_path: Path) -> None:
     from learner_node.node import TableFileRejected
 
