@@ -433,3 +433,46 @@ def test_unplaceable_worlds_fail_naming_the_field(data: dict, field: str) -> Non
     with pytest.raises(ConfigError) as err:
         sim.reset(0)
     assert str(err.value).startswith(field), str(err.value)
+
+
+@pytest.mark.parametrize("rate", [10.0, 2.0, 1.0])
+def test_contacts_do_not_let_robots_sink_into_walls_or_through_each_other(rate: float) -> None:
+    """pymunk's default collision slop (0.1, meant for pixels) let a fork sink 0.14 m into a wall and two
+    robots driving head-on pass through each other; in metres the allowed overlap is millimetres.  At a slow
+    control rate the simulator takes more physics steps per tick, so a step never moves a robot far."""
+    cfg = build(SimConfig, {"robots": {"count": 3}, "pucks": {"count": 0}, "sensors": {"rate": rate},
+                            "arena": {"width": 4.0, "height": 4.0}})
+    sim = Simulator(cfg)
+    sim.reset(1)
+    sim.place_robot(0, 3.5, 1.0, 0.0)  # drives into the east wall
+    sim.place_robot(1, 1.0, 3.0, 0.0)  # 1 and 2 drive at each other
+    sim.place_robot(2, 1.6, 3.0, math.pi)
+    closest = math.inf
+    for _ in range(int(15 * rate)):
+        sim.step_dict({f"robot_{i}": {"v": 0.15} for i in range(3)})
+        poses = sim.ground_truth().poses
+        closest = min(closest, float(np.hypot(*(poses[1, :2] - poses[2, :2]))))
+        assert poses[0, 0] + sim.geom.tip <= 4.0 + 0.01  # the fork tips stay at the wall
+    # pushing, they may turn and slide around each other, but a fork reaches at most into the other's jaw
+    assert closest >= sim.geom.tip + sim.geom.front - 0.01
+
+
+def test_robots_move_as_commanded_and_only_loose_pucks_feel_ground_friction() -> None:
+    """The ground friction of pucks used to be the space's damping, which also slowed the robots between the
+    physics steps of a tick (7 % of the distance at the defaults)."""
+    cfg = build(SimConfig, {"robots": {"count": 1}, "pucks": {"count": 1, "pile": [3.0, 3.0, 0.1]},
+                            "arena": {"width": 8.0, "height": 8.0}, "actuation": {"speed_noise": 0.0}})
+    sim = Simulator(cfg)
+    sim.reset(0)
+    sim.place_robot(0, 1.0, 1.0, 0.0)
+    sim.place_puck(0, 6.0, 6.0)
+    for _ in range(100):
+        sim.step_dict({"robot_0": {"v": 0.15}})
+    moved = sim.ground_truth().poses[0, 0] - 1.0
+    assert moved == pytest.approx(0.15 * 10.0 * float(sim.hw.speed_gain[0]), rel=0.01)
+    body = sim.physics.pucks[0]
+    body.velocity = (0.2, 0.0)
+    sim.physics.read()  # the simulator writes the velocities it last read back every tick
+    for _ in range(10):  # one second
+        sim.step_dict({})
+    assert float(body.velocity.x) == pytest.approx(0.2 * cfg.pucks.ground_damping, rel=0.05)

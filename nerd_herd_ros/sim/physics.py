@@ -3,11 +3,12 @@
 Robots are dynamic bodies (a chassis box and two prong boxes) whose velocity is
 set from the actuated command before every physics step, so contacts with walls,
 other robots and pucks are resolved by pymunk's solver.  Loose pucks are light
-dynamic discs slowed by global damping, which stands for top-down ground
-friction (robot velocities are overwritten every step, so damping only acts on
-pucks).  A carried puck is kept in the space with its shape switched to a
-sensor and is moved with its carrier, so the body order never changes and the
-batch API can read and write all bodies in one call.
+dynamic discs whose velocities the tick scales down by their ground damping
+(top-down ground friction); the space itself has no damping, so a robot moves
+exactly as commanded between the control ticks that set its velocity.  A
+carried puck is kept in the space with its shape switched to a sensor and is
+moved with its carrier, so the body order never changes and the batch API can
+read and write all bodies in one call.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from nerd_herd_ros.sim.geometry import boxes_array
 ROBOT_CT = 1
 PUCK_CT = 2
 WALL_CT = 3
+#: Overlap (m) the contact solver allows between shapes before it pushes them apart.
+COLLISION_SLOP = 0.002
 
 _BF = batch.BodyFields
 _READ = _BF.POSITION | _BF.ANGLE | _BF.VELOCITY | _BF.ANGULAR_VELOCITY
@@ -40,9 +43,14 @@ class Physics:
         self.geom = geom
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
-        space.damping = cfg.pucks.ground_damping
+        space.damping = 1.0  # none: the space's damping would also slow the robots between substeps
+        self._puck_damping = float(cfg.pucks.ground_damping)
+        self._loose: np.ndarray | None = None  # (p,) bool: pucks not carried (ground friction acts on them)
         space.sleep_time_threshold = float("inf")
         space.iterations = cfg.physics_iterations
+        # pymunk's default allowed overlap (0.1) is meant for pixel units; in metres it let a robot's fork sink
+        # 0.14 m into a wall and robots pass through one another.  A few millimetres keeps contacts stable.
+        space.collision_slop = COLLISION_SLOP
         self.space = space
         self._add_walls()
         self.robots = [self._add_robot(pose) for pose in robot_poses]
@@ -198,6 +206,11 @@ class Physics:
         wr[rr, wa] = w
         if puck_v is not None:
             wr[self.puck_rows, wv : wv + 2] = puck_v
+        if self._puck_damping < 1.0 and self.p:  # ground friction of the loose pucks, once per tick
+            decay = self._puck_damping ** dt
+            loose = self.puck_rows if self._loose is None else self.puck_rows[self._loose]
+            wr[loose, wv : wv + 2] *= decay
+            wr[loose, wa] *= decay
         self._wbuf.set_float_buf(self._write)
         batch.set_space_bodies(self.space, _WRITE, self._wbuf)
         h = dt / substeps
@@ -229,6 +242,9 @@ class Physics:
     def set_puck_carried(self, j: int, carried: bool) -> None:
         for shape in self.pucks[j].shapes:
             shape.sensor = carried
+        if self._loose is None:
+            self._loose = np.ones(self.p, dtype=bool)
+        self._loose[j] = not carried
 
     def place_robot(self, i: int, pose: np.ndarray) -> None:
         body = self.robots[i]

@@ -33,6 +33,8 @@ from nerd_herd_ros.sim.placement import place
 from nerd_herd_ros.sim.sensors import SensorModel
 
 #: Above these sizes neighbour searches use k-d trees; below, all-pairs distances are cheaper.
+#: Longest distance (m) a robot at full speed may move in one physics step (see Simulator.substeps).
+MAX_SUBSTEP_TRAVEL = 0.0125
 _TREE_ROBOTS = 64
 _TREE_PAIRS = 20000
 
@@ -75,6 +77,10 @@ class Simulator:
         self.cfg = cfg
         self.dt = cfg.dt
         self.geom = BodyGeometry.from_config(cfg)
+        #: physics steps per tick: ``physics_substeps``, more if a robot at full speed would otherwise move
+        #: more than MAX_SUBSTEP_TRAVEL in one (a slow control rate or a fast robot tunnels through contacts)
+        self.substeps = max(int(cfg.physics_substeps),
+                            math.ceil(cfg.robots.max_speed * cfg.dt / MAX_SUBSTEP_TRAVEL - 1e-9))
         self.obstacles = boxes_array(cfg.arena.obstacles)
         self.edges = boxes_array(cfg.arena.edge)
         self.home = boxes_array(cfg.arena.home)
@@ -126,7 +132,7 @@ class Simulator:
         np.multiply(c, v_act, out=v_world[:, 0])
         np.multiply(s, v_act, out=v_world[:, 1])
         contacts = self.physics.step(v_world, w_act, self._carried_velocity(poses, v_world, w_act), self.dt,
-                                     self.cfg.physics_substeps)
+                                     self.substeps)
         self.tick += 1
         self.t = self.tick * self.dt
         self._snap_carried()
