@@ -106,3 +106,21 @@ def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Pa
             seen[msg.topic].add(msg.publish_time)
     for name in names:
         assert len(seen[name]) == round(duration / dt), name
+
+
+def test_a_recorder_that_fails_to_close_still_lets_the_learners_save(ros, tmp_path: Path, monkeypatch) -> None:
+    from nerd_herd_ros.bag.writer import BagError
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros import recorder as rec
+    from nerd_herd_ros.ros.fleet import Fleet
+
+    def fail(self) -> None:
+        raise BagError("disk full (test)")
+
+    monkeypatch.setattr(rec.Recorder, "close", fail)
+    ff = load_fleet(None, {"robots": 2, "task": "learned", "duration": 1.0, "processes": "one",
+                           "record": str(tmp_path / "bag"), "learners": "yes"})
+    with pytest.raises(BagError, match="disk full"):
+        Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
+    assert sorted(p.name for p in (tmp_path / "tables").glob("*.json")) == ["robot_0_learner.json",
+                                                                          "robot_1_learner.json"]

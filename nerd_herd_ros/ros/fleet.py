@@ -279,11 +279,13 @@ class Fleet:
             monitor.t = sim.sim.t
             self.result.sim_time = sim.sim.t
         finally:
-            self._stop_recorder()
-            for node in [*nodes, monitor]:
-                executor.remove_node(node)
-                node.destroy_node()
-            executor.shutdown()
+            try:
+                self._stop_recorder()
+            finally:  # a recorder that fails to close must not keep the learners from saving their tables
+                for node in [*nodes, monitor]:
+                    executor.remove_node(node)
+                    node.destroy_node()
+                executor.shutdown()
 
     def _await_topics(self, executor: Executor, monitor: FleetMonitor, sim_proc: subprocess.Popen[bytes],
                       n: int) -> None:
