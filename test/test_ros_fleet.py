@@ -22,6 +22,7 @@ def test_one_process_fleet_records_every_tick(ros, tmp_path: Path, executor: str
 
     assert not result.failures and not result.interrupted
     assert result.sim_time == pytest.approx(duration)
+    assert result.tables == str(tmp_path / "tables") and f"learned tables: {tmp_path / 'tables'}" in result.text()
     # Timed from the first simulated tick (t = dt) to the last (t = duration), inside the whole wall time.
     dt = 1.0 / ff.world_config().sensors.rate
     assert result.timed_sim == pytest.approx(duration - dt)
@@ -61,14 +62,24 @@ def test_multi_process_fleet_summary_covers_the_whole_run(ros, tmp_path: Path, m
             matched_at_spawn.append(monitors[-1].hears_simulator())
         return spawn(package, *args, **kwargs)
 
+    made: list[str] = []
+    mkdtemp = rf.tempfile.mkdtemp
+
+    def mkdtemp_and_note(*args, **kwargs) -> str:
+        made.append(mkdtemp(*args, **kwargs))
+        return made[-1]
+
     monkeypatch.setattr(rf, "FleetMonitor", Monitor)
     monkeypatch.setattr(rf, "_spawn", spawn_and_note)
+    monkeypatch.setattr(rf.tempfile, "mkdtemp", mkdtemp_and_note)
     duration = 3.0
     ff = load_fleet(None, {"robots": 2, "duration": duration, "processes": "multi"})
     result = rf.Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
 
     assert not result.failures and not result.interrupted, result.failures
     assert matched_at_spawn == [True, True]
+    assert made and not any(Path(d).exists() for d in made)  # the nodes' parameter files are removed
+    assert result.tables == ""  # (no learners for safe-wandering)
     assert result.sim_time == pytest.approx(duration)
     assert result.status.get("sim_time") is not None
 

@@ -18,6 +18,7 @@ Ctrl-C stops everything cleanly; a node process that dies is reported.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -67,6 +68,7 @@ class FleetResult:
     interrupted: bool = False
     bag: str = ""
     recorded: dict[str, int] = field(default_factory=dict)
+    tables: str = ""  #: directory of the learners' saved tables ("" without learners)
 
     @property
     def real_time_factor(self) -> float:
@@ -82,6 +84,8 @@ class FleetResult:
         lines += behavior_time_lines(self.behavior_time)
         if self.bag:
             lines.append(f"bag: {self.bag} ({sum(self.recorded.values())} messages)")
+        if self.tables:
+            lines.append(f"learned tables: {self.tables}")
         for failure in self.failures:
             lines.append(f"FAILED: {failure}")
         if self.interrupted:
@@ -205,6 +209,8 @@ class Fleet:
         own_context = not rclpy.ok()
         if own_context:
             rclpy.init()
+        if self.ff.with_learners:
+            self.result.tables = self.table_dir
         try:
             if self.ff.fleet.processes == "one":
                 self._run_one_process()
@@ -368,6 +374,7 @@ class Fleet:
                 except subprocess.TimeoutExpired:
                     p.kill()
                     self.result.failures.append(f"{name} did not stop on SIGINT and was killed")
+            shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
             self._stop_recorder()
             executor.remove_node(monitor)
             monitor.destroy_node()
