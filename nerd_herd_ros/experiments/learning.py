@@ -39,6 +39,10 @@ Measures
       home, robot-robot collisions, the share of time robots truly were near
       another robot (interference), and how often each robot's condition
       estimate matched the true condition.
+
+With ``--set 'policies=[table_8_1, ...]'`` a further cell runs Table 8.1 and
+alternatives as fixed policies on each trial's world (section 8.4's test of
+the desired policy; :mod:`.learning_policies`).
 """
 
 from __future__ import annotations
