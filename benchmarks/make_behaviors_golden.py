@@ -6,12 +6,16 @@ among the robots, a drop-off edge, a short day-night cycle) with the task's cont
 stores, per tick, the commands (v, w, grip, tx, tx_packets), the active
 behavior indices, the condition matrix, the events and the progress distances,
 plus a SHA-256 digest of the whole observation stream.  To keep the file small
-(< 300 KB), every field is stored as BLAKE2b digests of its raw bytes per block
+(< 400 KB), every field is stored as BLAKE2b digests of its raw bytes per block
 of ``BLOCK`` ticks (bit-for-bit, so -0.0 and 0.0 differ), and in full only the
 discrete fields and, for up to ``FULL_FLOAT_MAX_N`` robots, v and w (so a
 failure shows the numbers).  The ``learned`` task is
 driven by a fixed scripted selection sequence (its own generator, not the
-controller's).  Regenerate only when a change of the numbers is intended:
+controller's).  The file also records the physics build it was made with
+(:func:`physics_build`) and short digests per tick of the observations and of
+v and w: under another build the test compares the controller's output over
+the ticks whose observations are still bit-for-bit the golden ones.  Regenerate only when
+a change of the numbers is intended:
 
     PYTHONPATH=. python benchmarks/make_behaviors_golden.py [--out test/data/behaviors_golden.npz]
 """
@@ -40,6 +44,9 @@ DISCRETE = ("grip", "tx", "tx_packets", "active", "conditions", "events")
 
 FIELDS = ("v", "w", "grip", "tx", "tx_packets", "active", "conditions", "events", "home_distance",
           "intruder_distance")
+#: Fields (and the observation) also stored as a short digest per tick, for comparisons under another build.
+TICK_FIELDS = ("v", "w")
+TICK_DIGEST = 4
 
 
 def _digest_obs(h: hashlib._Hash, obs) -> None:  # type: ignore[name-defined]
@@ -67,10 +74,14 @@ def run(task: str, n: int, ticks: int = TICKS, seed: int = SEED) -> dict[str, np
     script = np.random.default_rng(1000 + n)
     rec: dict[str, list[np.ndarray]] = {f: [] for f in FIELDS}
     h = hashlib.sha256()
+    per_tick: list[np.ndarray] = []  # digest of each tick's observation (for obs_blocks)
     for k in range(ticks):
         if task == "learned" and k % SELECT_EVERY == 0:
             ctrl.select(script.integers(0, len(LEARNED_BEHAVIORS), size=n))
         _digest_obs(h, obs)
+        tick_h = hashlib.blake2b(digest_size=TICK_DIGEST)
+        _digest_obs(tick_h, obs)
+        per_tick.append(np.frombuffer(tick_h.digest(), dtype=np.uint8))
         cmd = ctrl.step(obs)
         rec["v"].append(cmd.v.copy())
         rec["w"].append(cmd.w.copy())
@@ -86,7 +97,31 @@ def run(task: str, n: int, ticks: int = TICKS, seed: int = SEED) -> dict[str, np
     _digest_obs(h, obs)
     out = {f: np.stack(v) for f, v in rec.items()}
     out["obs_sha256"] = np.frombuffer(h.digest(), dtype=np.uint8).copy()
+    out["obs@ticks"] = np.stack(per_tick)
+    for f in TICK_FIELDS:
+        out[f"{f}@ticks"] = tick_digests(out[f])
     return out
+
+
+def tick_digests(a: np.ndarray) -> np.ndarray:
+    """``(ticks, TICK_DIGEST)`` uint8: a short BLAKE2b of each tick's raw bytes."""
+    return np.stack([np.frombuffer(hashlib.blake2b(np.ascontiguousarray(row).tobytes(), digest_size=TICK_DIGEST)
+                                   .digest(), dtype=np.uint8) for row in a])
+
+
+def physics_build() -> str:
+    """The build the golden data depend on in their last bits: pymunk's wheel (per Python version) and machine.
+
+    The same pymunk version compiled for another Python can round differently in its contact solver, and the
+    runs then drift apart by a few ULPs within a hundred ticks.
+    """
+    import platform
+    import sys
+
+    import pymunk
+
+    return (f"pymunk {pymunk.version} chipmunk {pymunk.chipmunk_version} python {sys.version_info[0]}."
+            f"{sys.version_info[1]} {platform.machine()}")
 
 
 def block_digests(a: np.ndarray, block: int = BLOCK) -> np.ndarray:
@@ -105,6 +140,8 @@ def block_digests(a: np.ndarray, block: int = BLOCK) -> np.ndarray:
 def pack(task: str, n: int, rec: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The stored form of one run: digests of every field, full arrays of some."""
     data = {f"{task}/{n}/obs_sha256": rec["obs_sha256"]}
+    for f in ("obs", *TICK_FIELDS):
+        data[f"{task}/{n}/{f}@ticks"] = rec[f"{f}@ticks"]
     for f in FIELDS:
         data[f"{task}/{n}/{f}@digest"] = block_digests(rec[f])
         if f in DISCRETE or (f in ("v", "w") and n <= FULL_FLOAT_MAX_N):
@@ -120,7 +157,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "test/data/behaviors_golden.npz")
     args = ap.parse_args()
-    data: dict[str, np.ndarray] = {}
+    data: dict[str, np.ndarray] = {"meta/physics_build": np.frombuffer(physics_build().encode(), dtype=np.uint8)}
     for task, n in cases():
         data.update(pack(task, n, run(task, n)))
     args.out.parent.mkdir(parents=True, exist_ok=True)
