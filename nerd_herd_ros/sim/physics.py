@@ -45,7 +45,6 @@ class Physics:
         space.gravity = (0.0, 0.0)
         space.damping = 1.0  # none: the space's damping would also slow the robots between substeps
         self._puck_damping = float(cfg.pucks.ground_damping)
-        self._loose: np.ndarray | None = None  # (p,) bool: pucks not carried (ground friction acts on them)
         space.sleep_time_threshold = float("inf")
         space.iterations = cfg.physics_iterations
         # pymunk's default allowed overlap (0.1) is meant for pixel units; in metres it let a robot's fork sink
@@ -57,6 +56,7 @@ class Physics:
         self.pucks = [self._add_puck(xy) for xy in puck_xy]
         self.n = len(self.robots)
         self.p = len(self.pucks)
+        self._loose = np.ones(self.p, dtype=bool)  # pucks not carried: ground friction acts on them
         self._read_layout = batch.get_body_layout(_READ)
         self._write_layout = batch.get_body_layout(_WRITE)
         self._buf = batch.Buffer()
@@ -208,7 +208,7 @@ class Physics:
             wr[self.puck_rows, wv : wv + 2] = puck_v
         if self._puck_damping < 1.0 and self.p:  # ground friction of the loose pucks, once per tick
             decay = self._puck_damping ** dt
-            loose = self.puck_rows if self._loose is None else self.puck_rows[self._loose]
+            loose = self.puck_rows[self._loose]
             wr[loose, wv : wv + 2] *= decay
             wr[loose, wa] *= decay
         self._wbuf.set_float_buf(self._write)
@@ -242,8 +242,6 @@ class Physics:
     def set_puck_carried(self, j: int, carried: bool) -> None:
         for shape in self.pucks[j].shapes:
             shape.sensor = carried
-        if self._loose is None:
-            self._loose = np.ones(self.p, dtype=bool)
         self._loose[j] = not carried
 
     def place_robot(self, i: int, pose: np.ndarray) -> None:
