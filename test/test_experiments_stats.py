@@ -68,3 +68,33 @@ def test_constant_samples_and_too_few_values() -> None:
     assert math.isnan(few.p_value) and not few.significant
     with pytest.raises(ValueError, match="unknown test"):
         stats.compare([1, 2], [3, 4], test="ks")
+
+
+@pytest.mark.parametrize(("a", "b", "diff", "p"), [
+    ([30, 10, 50, 20], [20, 1, 41, 12], -9.0, "scipy"),  # ttest_rel
+    ([1, 2, 3], [2, 3, 4], 1.0, 0.0),  # a constant, non-zero difference: certainly differs
+    ([1, 2, 3], [1, 2, 3], 0.0, 1.0),
+    ([1, float("nan"), 3, 4], [2, 5, 1, 6], None, "scipy"),  # the pair with nan is dropped
+])
+def test_paired_t_test(a: list[float], b: list[float], diff: float | None, p: object) -> None:
+    from scipy import stats as st
+
+    from nerd_herd_ros.experiments.stats import paired
+
+    c = paired(a, b)
+    keep = [i for i in range(len(a)) if a[i] == a[i] and b[i] == b[i]]
+    x, y = [a[i] for i in keep], [b[i] for i in keep]
+    assert c.test == "paired" and c.n_a == c.n_b == len(keep)
+    assert c.difference == pytest.approx(sum(y) / len(y) - sum(x) / len(x))
+    if diff is not None:
+        assert c.difference == pytest.approx(diff)
+    want = st.ttest_rel(y, x).pvalue if p == "scipy" else p
+    assert c.p_value == pytest.approx(want)
+    assert c.significant == (want < 0.05) and c.text().startswith("paired t-test")
+
+
+def test_paired_samples_must_pair() -> None:
+    from nerd_herd_ros.experiments.stats import paired
+
+    with pytest.raises(ValueError, match="one length"):
+        paired([1, 2, 3], [1, 2])

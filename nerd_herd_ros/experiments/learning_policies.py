@@ -140,16 +140,10 @@ def policies_text(rows: Sequence[dict[str, Any]], learned: dict[str, list[dict[s
         vs = "–"
         entry: dict[str, Any] = {"delivered": s.as_dict()}
         if base is not None and p != "table_8_1" and len(d) >= 2:
-            diff = d - base
-            if np.ptp(diff) == 0:
-                pv = 1.0 if diff[0] == 0 else 0.0
-            else:
-                from scipy import stats as st
-
-                pv = float(st.ttest_rel(d, base).pvalue)
-            entry["difference"] = float(diff.mean())
-            entry["paired_p"] = pv
-            vs = f"{diff.mean():+.1f} (p {stats.fmt_p(pv)})"
+            cmp = stats.paired(base, d)
+            entry["difference"] = cmp.difference
+            entry["paired_p"] = cmp.p_value
+            vs = f"{cmp.difference:+.1f} (p {stats.fmt_p(cmp.p_value)})"
         woke = stats.mean([r[f"{p}_woke_at_home_share"] for r in rows])
         near = stats.mean([r[f"{p}_near_intruder_share"] for r in rows])
         entry.update(woke_at_home_share=woke, near_intruder_share=near)

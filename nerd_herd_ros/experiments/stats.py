@@ -113,7 +113,7 @@ class Comparison:
         return asdict(self)
 
     def text(self) -> str:
-        name = "Welch t-test" if self.test == "welch" else "Mann-Whitney U"
+        name = {"welch": "Welch t-test", "paired": "paired t-test"}.get(self.test, "Mann-Whitney U")
         verdict = "significant" if self.significant else "not significant"
         if not math.isfinite(self.p_value):
             p = "p n/a"
@@ -154,6 +154,30 @@ def compare(a: Iterable[float], b: Iterable[float], test: str = "welch", alpha: 
         raise ValueError(f"unknown test {test!r} (known: welch, mannwhitney)")
     significant = bool(math.isfinite(p) and p < alpha)
     return Comparison(test, int(x.size), int(y.size), ma, mb, mb - ma, stat, p, alpha, significant)
+
+
+def paired(a: Sequence[float], b: Sequence[float], alpha: float = ALPHA) -> Comparison:
+    """Two-sided paired t-test of ``b`` against ``a`` (same length; pairs with a non-finite value are dropped).
+
+    A constant difference gives ``p`` 1 when it is zero and 0 otherwise (t undefined).
+    """
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"paired samples must be two 1-D arrays of one length, got {x.shape} and {y.shape}")
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    ma = float(x.mean()) if x.size else math.nan
+    mb = float(y.mean()) if y.size else math.nan
+    stat, p = math.nan, math.nan
+    if x.size >= 2:
+        d = y - x
+        if np.ptp(d) == 0:
+            p = 1.0 if d[0] == 0 else 0.0
+        else:
+            r = _st.ttest_rel(y, x)
+            stat, p = float(r.statistic), float(r.pvalue)
+    return Comparison("paired", int(x.size), int(y.size), ma, mb, mb - ma, stat, p, alpha,
+                      bool(math.isfinite(p) and p < alpha))
 
 
 def finite(values: Iterable[Any]) -> list[float]:
