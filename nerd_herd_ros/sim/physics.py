@@ -56,7 +56,6 @@ class Physics:
         self.pucks = [self._add_puck(xy) for xy in puck_xy]
         self.n = len(self.robots)
         self.p = len(self.pucks)
-        self._loose = np.ones(self.p, dtype=bool)  # pucks not carried: ground friction acts on them
         self._read_layout = batch.get_body_layout(_READ)
         self._write_layout = batch.get_body_layout(_WRITE)
         self._buf = batch.Buffer()
@@ -70,6 +69,8 @@ class Physics:
         id_to_row = {int(b): k for k, b in enumerate(ids)}
         self.robot_rows = np.array([id_to_row[b.id] for b in self.robots], dtype=np.int64)
         self.puck_rows = np.array([id_to_row[b.id] for b in self.pucks], dtype=np.int64)
+        self._loose = np.ones(self.p, dtype=bool)  # pucks not carried: ground friction acts on them
+        self._loose_rows = self.puck_rows  # their native rows (updated when a puck is grasped or dropped)
         self.n_bodies = ids.shape[0]
         self._body_kind = np.full(self.n_bodies, -1, dtype=np.int64)  # index into robots or -2-puck index
         self._body_kind[self.robot_rows] = np.arange(self.n)
@@ -208,7 +209,7 @@ class Physics:
             wr[self.puck_rows, wv : wv + 2] = puck_v
         if self._puck_damping < 1.0 and self.p:  # ground friction of the loose pucks, once per tick
             decay = self._puck_damping ** dt
-            loose = self.puck_rows[self._loose]
+            loose = self._loose_rows
             wr[loose, wv : wv + 2] *= decay
             wr[loose, wa] *= decay
         self._wbuf.set_float_buf(self._write)
@@ -243,6 +244,7 @@ class Physics:
         for shape in self.pucks[j].shapes:
             shape.sensor = carried
         self._loose[j] = not carried
+        self._loose_rows = self.puck_rows[self._loose]
 
     def place_robot(self, i: int, pose: np.ndarray) -> None:
         body = self.robots[i]

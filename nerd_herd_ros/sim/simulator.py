@@ -32,9 +32,9 @@ from nerd_herd_ros.sim.physics import Physics
 from nerd_herd_ros.sim.placement import place
 from nerd_herd_ros.sim.sensors import SensorModel
 
-#: Above these sizes neighbour searches use k-d trees; below, all-pairs distances are cheaper.
 #: Longest distance (m) a robot at full speed may move in one physics step (see Simulator.substeps).
 MAX_SUBSTEP_TRAVEL = 0.0125
+#: Above these sizes neighbour searches use k-d trees; below, all-pairs distances are cheaper.
 _TREE_ROBOTS = 64
 _TREE_PAIRS = 20000
 
