@@ -221,27 +221,39 @@ class LearningExperiment(Experiment):
         return cells
 
     # ------------------------------------------------------------------ trial
-    def trial(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
+    @staticmethod
+    def _world(config: dict[str, Any], seed: int) -> tuple[str, Any, Any]:
+        """The trial's start mode, SimConfig and BehaviorParams (every cell of a seed shares them)."""
+        from nerd_herd_ros.behaviors.params import BehaviorParams
+        from nerd_herd_ros.params import build
+        from nerd_herd_ros.sim.config import SimConfig
+
+        start = _start_mode(config, seed)
+        return start, build(SimConfig, world_config(config, start)), build(BehaviorParams, behavior_config(config))
+
+    @staticmethod
+    def _start(cfg: Any, bparams: Any, n: int, seed: int) -> tuple[dict[str, Any], Any, Any, Any]:
+        """A fresh seeded run: the random streams, the simulator, its first observation and the controllers."""
         from nerd_herd_ros import rng as rngmod
         from nerd_herd_ros.behaviors.controller import make_controller
-        from nerd_herd_ros.behaviors.params import BehaviorParams
+        from nerd_herd_ros.sim.simulator import Simulator
+
+        streams = rngmod.streams(seed)
+        sim = Simulator(cfg)
+        obs = sim.reset(seed)
+        return streams, sim, obs, make_controller("learned", n, params=bparams, rng=streams["controllers"])
+
+    def trial(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
         from nerd_herd_ros.learning import Learner, LearnerParams
         from nerd_herd_ros.learning.policy import OPTIMAL_POLICY, correct_conditions, top_ranked
         from nerd_herd_ros.params import build
-        from nerd_herd_ros.sim.config import SimConfig
-        from nerd_herd_ros.sim.simulator import Simulator
 
         if config["strategy"] == "fixed":
             return self._fixed_policies(config, seed)
         n = int(config["robots"])
-        start = _start_mode(config, seed)
-        cfg = build(SimConfig, world_config(config, start))
-        bparams = build(BehaviorParams, behavior_config(config))
+        start, cfg, bparams = self._world(config, seed)
         lparams = build(LearnerParams, learner_config(config))
-        streams = rngmod.streams(seed)
-        sim = Simulator(cfg)
-        obs = sim.reset(seed)
-        ctl = make_controller("learned", n, params=bparams, rng=streams["controllers"])
+        streams, sim, obs, ctl = self._start(cfg, bparams, n, seed)
         learner = Learner(n, lparams, streams["learners"])
 
         dt = cfg.dt
@@ -318,27 +330,15 @@ class LearningExperiment(Experiment):
 
     def _fixed_policies(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
         """Every policy of ``config["policies"]`` in turn on this trial's world (:mod:`.learning_policies`)."""
-        from nerd_herd_ros import rng as rngmod
-        from nerd_herd_ros.behaviors.controller import make_controller
-        from nerd_herd_ros.behaviors.params import BehaviorParams
-        from nerd_herd_ros.params import build
-        from nerd_herd_ros.sim.config import SimConfig
-        from nerd_herd_ros.sim.simulator import Simulator
-
         from .learning_policies import check_names, policy_table, run_policy
 
         n = int(config["robots"])
-        start = _start_mode(config, seed)
-        cfg = build(SimConfig, world_config(config, start))
-        bparams = build(BehaviorParams, behavior_config(config))
+        start, cfg, bparams = self._world(config, seed)
         ticks = int(round(float(config["duration"]) / cfg.dt))
         every = max(1, int(round(float(config["sample"]) / cfg.dt)))
         out: dict[str, Any] = {"start_mode": start}
         for name in check_names(config["policies"]):
-            streams = rngmod.streams(seed)
-            sim = Simulator(cfg)
-            obs = sim.reset(seed)
-            ctl = make_controller("learned", n, params=bparams, rng=streams["controllers"])
+            _, sim, obs, ctl = self._start(cfg, bparams, n, seed)
             metrics = run_policy(sim, ctl, obs, policy_table(name), ticks, every, float(config["home"]),
                                  bparams.home.margin, bparams.conditions.intruder_radius)
             out.update({f"{name}_{k}": v for k, v in metrics.items()})
