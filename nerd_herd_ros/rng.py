@@ -23,9 +23,20 @@ STREAMS: tuple[str, ...] = (
 
 
 def streams(seed: int | np.random.SeedSequence) -> dict[str, np.random.Generator]:
-    """One generator per name in :data:`STREAMS`, all derived from ``seed``."""
+    """One generator per name in :data:`STREAMS`, all derived from ``seed``.
+
+    The children are the ones ``seed.spawn(len(STREAMS))`` gives on a fresh
+    sequence, but made directly (``spawn_key + (k,)``) so that ``seed`` is not
+    mutated: ``SeedSequence.spawn`` advances the sequence's child counter, which
+    would make a second call with the same object give different streams.
+    """
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
-    return {name: np.random.default_rng(child) for name, child in zip(STREAMS, ss.spawn(len(STREAMS)), strict=True)}
+    return {
+        name: np.random.default_rng(
+            np.random.SeedSequence(ss.entropy, spawn_key=tuple(ss.spawn_key) + (k,), pool_size=ss.pool_size)
+        )
+        for k, name in enumerate(STREAMS)
+    }
 
 
 def robot_stream(seed: int, name: str, robot: int) -> np.random.Generator:
