@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 
@@ -14,7 +16,19 @@ class CommandWatchdog:
         self._was_expired = np.ones(n, dtype=bool)
 
     def feed(self, i: int, t: float) -> None:
-        self.last[i] = t
+        """Robot ``i`` sent a command at time ``t``.
+
+        ``i`` must be an integer in ``[0, n)``: a negative index would otherwise feed
+        another robot through numpy's negative indexing (and a ``bool`` every robot).
+        The sim node binds ``i`` to each robot's own subscription, never to message
+        content, so an out-of-range index is a programming error and raises.
+        """
+        if isinstance(i, bool | np.bool_):
+            raise IndexError(f"robot index must be an integer, not {i!r}")
+        k = operator.index(i)
+        if not 0 <= k < self.last.size:
+            raise IndexError(f"robot index {k} out of range for {self.last.size} robots")
+        self.last[k] = t
 
     def expired(self, t: float) -> np.ndarray:
         """``(n,)`` bool: robots whose last command is older than the timeout."""
