@@ -12,6 +12,7 @@ The launch ends when sim_node does (after ``duration`` simulated seconds; 0 = un
 
 from __future__ import annotations
 
+import math
 import os
 
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
@@ -23,6 +24,11 @@ from launch_ros.actions import Node
 from launch import LaunchDescription
 
 PACKAGE = "nerd_herd_ros"
+#: Allowed values of the checked launch arguments: robots as ``nerd_herd fleet --robots`` (FleetConfig.robots),
+#: duration as sim_node's ``duration`` parameter, mode as sim_node's ``mode``.
+ROBOTS_RANGE = (1, 500)
+DURATION_RANGE = (0.0, 1e9)
+MODES = ("lockstep", "free")
 
 
 def default_params_file() -> str:
@@ -39,7 +45,37 @@ def default_params_file() -> str:
     return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "config", "world.yaml")
 
 
-def _flag(value: str, task: str) -> bool:
+def parse_int(name: str, value: str, low: int, high: int) -> int:
+    """Launch argument ``name`` as a whole number in ``[low, high]``; a ValueError naming it otherwise."""
+    try:
+        n = int(value.strip())
+    except ValueError:
+        raise ValueError(f"{name}:={value!r} is not a whole number (allowed: {low} to {high})") from None
+    if not low <= n <= high:
+        raise ValueError(f"{name}:={value!r} is out of range (allowed: {low} to {high})")
+    return n
+
+
+def parse_float(name: str, value: str, low: float, high: float) -> float:
+    """Launch argument ``name`` as a finite number in ``[low, high]``; a ValueError naming it otherwise."""
+    try:
+        x = float(value.strip())
+    except ValueError:
+        raise ValueError(f"{name}:={value!r} is not a number (allowed: {low:g} to {high:g})") from None
+    if not (math.isfinite(x) and low <= x <= high):
+        raise ValueError(f"{name}:={value!r} is out of range (allowed: {low:g} to {high:g})")
+    return x
+
+
+def parse_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
+    """Launch argument ``name`` as one of ``choices``; a ValueError naming it otherwise."""
+    v = value.strip()
+    if v not in choices:
+        raise ValueError(f"{name}:={value!r} is not one of {', '.join(choices)}")
+    return v
+
+
+def _flag(value: str, task: str, name: str = "learners") -> bool:
     v = value.strip().lower()
     if v == "auto":
         return task == "learned"
@@ -47,14 +83,15 @@ def _flag(value: str, task: str) -> bool:
         return True
     if v in ("false", "no", "0"):
         return False
-    raise ValueError(f"learners: {value!r} is not one of true, false, auto")
+    raise ValueError(f"{name}:={value!r} is not one of true, false, auto")
 
 
 def fleet_actions(robots: int, params_file: str, task: str = "forage", learners: bool = False,
                   duration: float = 180.0, mode: str = "lockstep", start_fresh: bool = True) -> list:
     """The node actions of one fleet, and the handler that ends the launch with sim_node."""
-    if robots < 1:
-        raise ValueError(f"robots: need at least 1, got {robots}")
+    low, high = ROBOTS_RANGE
+    if not low <= robots <= high:
+        raise ValueError(f"robots: {robots} is out of range (allowed: {low} to {high})")
     sim = Node(package=PACKAGE, executable="sim_node", name="sim_node", output="screen",
                parameters=[params_file, {"robots.count": robots, "mode": mode, "duration": duration,
                                          "lockstep_timeout": 2.0}])
@@ -79,13 +116,17 @@ def _launch_fleet(context) -> list:
         return LaunchConfiguration(name).perform(context)
 
     task = arg("task")
-    return fleet_actions(int(arg("robots")), arg("params_file"), task, _flag(arg("learners"), task),
-                         float(arg("duration")), arg("mode"), _flag(arg("start_fresh"), ""))
+    # Each argument is checked here so that a bad one is reported by name, not as a bare int()/float() error.
+    return fleet_actions(parse_int("robots", arg("robots"), *ROBOTS_RANGE), arg("params_file"), task,
+                         _flag(arg("learners"), task), parse_float("duration", arg("duration"), *DURATION_RANGE),
+                         parse_choice("mode", arg("mode"), MODES), _flag(arg("start_fresh"), "", "start_fresh"))
 
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
-        DeclareLaunchArgument("robots", default_value="5", description="Number of robots (namespaces robot_<i>)."),
+        DeclareLaunchArgument("robots", default_value="5",
+                              description=f"Number of robots (namespaces robot_<i>), {ROBOTS_RANGE[0]} to "
+                              f"{ROBOTS_RANGE[1]}."),
         DeclareLaunchArgument("params_file", default_value=default_params_file(),
                               description="ROS params file given to every node (default: the installed world.yaml)."),
         DeclareLaunchArgument("task", default_value="forage", description="The task every behavior_node runs."),

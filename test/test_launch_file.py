@@ -179,3 +179,58 @@ def test_launch_logic_with_stand_ins(monkeypatch: pytest.MonkeyPatch) -> None:
         mod._flag("maybe", "forage")
     with pytest.raises(ValueError):
         mod.fleet_actions(0, "/tmp/w.yaml")
+
+
+_GOOD = {"robots": "3", "params_file": "/tmp/w.yaml", "task": "forage", "learners": "auto",
+         "duration": "60", "mode": "lockstep", "start_fresh": "true"}
+
+
+@pytest.mark.parametrize(("name", "value", "message"), [
+    ("robots", "five", r"robots:='five' is not a whole number \(allowed: 1 to 500\)"),
+    ("robots", "2.5", r"robots:='2.5' is not a whole number"),
+    ("robots", "", r"robots:='' is not a whole number"),
+    ("robots", "0", r"robots:='0' is out of range \(allowed: 1 to 500\)"),
+    ("robots", "-3", r"robots:='-3' is out of range"),
+    ("robots", "501", r"robots:='501' is out of range"),
+    ("duration", "soon", r"duration:='soon' is not a number \(allowed: 0 to 1e\+09\)"),
+    ("duration", "nan", r"duration:='nan' is out of range"),
+    ("duration", "-1", r"duration:='-1' is out of range"),
+    ("mode", "fast", r"mode:='fast' is not one of lockstep, free"),
+    ("learners", "maybe", r"learners:='maybe' is not one of true, false, auto"),
+    ("start_fresh", "maybe", r"start_fresh:='maybe' is not one of true, false, auto"),
+])
+def test_bad_launch_argument_is_named_with_its_allowed_values(monkeypatch: pytest.MonkeyPatch, name: str,
+                                                              value: str, message: str) -> None:
+    mod, _ = _load_with_stand_ins(monkeypatch)
+    opaque = [e for e in mod.generate_launch_description().args[0] if type(e).__name__ == "OpaqueFunction"][0]
+    with pytest.raises(ValueError, match=message):
+        opaque.kwargs["function"](dict(_GOOD, **{name: value}))
+
+
+def test_launch_argument_edges_are_accepted(monkeypatch: pytest.MonkeyPatch) -> None:
+    mod, names = _load_with_stand_ins(monkeypatch)
+    node_cls = names["launch_ros.actions"]["Node"]
+    assert mod.parse_int("robots", " 500 ", *mod.ROBOTS_RANGE) == 500
+    assert mod.parse_int("robots", "1", *mod.ROBOTS_RANGE) == 1
+    assert mod.parse_float("duration", "0", *mod.DURATION_RANGE) == 0.0
+    assert mod.parse_choice("mode", "free", mod.MODES) == "free"
+    opaque = [e for e in mod.generate_launch_description().args[0] if type(e).__name__ == "OpaqueFunction"][0]
+    actions = opaque.kwargs["function"](dict(_GOOD, robots="1", duration="0", mode="free"))
+    sim = [a for a in actions if isinstance(a, node_cls) and a.kwargs["executable"] == "sim_node"][0]
+    assert sim.kwargs["parameters"][1] == {"robots.count": 1, "mode": "free", "duration": 0.0,
+                                           "lockstep_timeout": 2.0}
+
+
+def test_launch_ranges_match_the_fleet_and_sim_node_declarations(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+    import re
+
+    from nerd_herd_ros.fleet import FleetConfig
+
+    mod, _ = _load_with_stand_ins(monkeypatch)
+    fields = {f.name: f.metadata for f in dataclasses.fields(FleetConfig)}
+    assert mod.ROBOTS_RANGE == (fields["robots"]["low"], fields["robots"]["high"])
+    assert tuple(fields["mode"]["choices"]) == mod.MODES
+    # sim_node declares duration with low=0.0, high=1e9.
+    node_src = (REPO / "sim_node" / "node.py").read_text()
+    assert re.search(r'"duration", 0\.0, "[^"]*",\s*low=0\.0, high=1e9\)', node_src)
