@@ -174,6 +174,40 @@ def test_bad_ir_and_clock_faults_counted() -> None:
     assert st.t > 1.0
 
 
+def test_backward_clock_jump_is_one_fault_and_the_state_time_runs_on() -> None:
+    p = build(BehaviorParams, {"radio": {"neighbor_timeout": 2.0}})
+    st = fresh_state(1, p)
+    period = p.motion.control_period
+    zero = np.zeros(1)
+    for k in range(101):  # 0 .. 10 s
+        st.update(observation(1, 0.1 * k, new=k % 10 == 0), zero, zero)
+    assert st.counters.clock_faults == 0 and st.t == pytest.approx(10.0)
+    # The source restarts at 2 s (a bag replay looping) and ticks on at the control period.
+    ts = []
+    for k in range(50):
+        st.update(observation(1, 2.0 + 0.1 * k, new=k % 10 == 0), zero, zero)
+        ts.append(st.t)
+    assert st.counters.clock_faults == 1  # once for the jump, not on every tick until the source catches up
+    assert ts[0] == pytest.approx(10.0 + period)
+    np.testing.assert_allclose(np.diff(ts), 0.1, atol=1e-9)  # the state's time goes on without a step
+    assert st.time_offset == pytest.approx(10.0 + period - 2.0)
+    assert st.dt == pytest.approx(0.1)
+    assert st.position_known[0] and st.fix_age[0] < 1.0 + 1e-9  # fixes after the jump keep the position known
+    # A repeated stamp and a second jump are one fault each.
+    st.update(observation(1, 2.0 + 0.1 * 49), zero, zero)
+    assert st.counters.clock_faults == 2
+    for k in range(5):
+        st.update(observation(1, 0.1 * k), zero, zero)
+    assert st.counters.clock_faults == 3
+    # A non-finite time is a fault on each tick it occurs, and the source is then followed again.
+    t_before = st.t
+    st.update(observation(1, math.nan), zero, zero)
+    st.update(observation(1, math.inf), zero, zero)
+    assert st.counters.clock_faults == 5 and st.t == pytest.approx(t_before + 2 * period)
+    st.update(observation(1, 0.7), zero, zero)
+    assert st.counters.clock_faults == 5 and st.t == pytest.approx(t_before + 0.3)
+
+
 @pytest.mark.parametrize("first", [math.nan, math.inf, -math.inf])
 def test_non_finite_first_time_is_a_clock_fault_not_a_poisoned_clock(first: float) -> None:
     p = build(BehaviorParams, {"clock": {"day_length": 1.0, "night_length": 0.5, "phase_spread": 0.0}})

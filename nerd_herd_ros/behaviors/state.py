@@ -16,6 +16,12 @@
   controller does not run, or of the wrong shape, in ``malformed_rx``);
 * the puck state (the gripper's ``holding`` switch);
 * the circadian clock (night-time?);
+* the state's own time ``t``, which only increases: a non-finite observation
+  time is a clock fault on each tick it occurs, and the state steps one
+  control period; an observation time at or before the last one (the source
+  stepped back, e.g. a bag replay restarting, or repeated a stamp) is one
+  clock fault per step, after which the source's times are followed shifted
+  by ``time_offset`` so that ``t`` goes on without a step;
 * sensor staleness (age of the position fix, age of every neighbour entry)
   and counters of bad input (:class:`Counters`);
 * the broadcast schedule: each robot transmits its position estimate and a
@@ -86,6 +92,9 @@ class RobotState:
         self.fix_t = np.full(n, -np.inf)
         self._gated_run = np.zeros(n, dtype=np.int64)
         self.t = np.nan
+        #: Seconds added to the observations' time (``t = obs.t + time_offset``): 0 until the source's time
+        #: steps back or repeats, then what keeps :attr:`t` increasing (see :meth:`update`).
+        self.time_offset = 0.0
         self.dt = params.motion.control_period
         self.counters = Counters()
         period = params.radio.period
@@ -102,19 +111,33 @@ class RobotState:
         """Fold in the observation of this tick; ``v_cmd``/``w_cmd`` are the commands of the last tick."""
         if obs.n != self.n:
             raise ValueError(f"observation has {obs.n} rows, the controller runs {self.n} robots")
-        t = float(obs.t)
+        t_source = float(obs.t)
         p = self.params
+        period = p.motion.control_period
         if np.isnan(self.t):
             dt = 0.0
+            t = t_source + self.time_offset
             if not np.isfinite(t):  # a first time that is not finite would stay in the clock: start at 0
                 self.counters.clock_faults += 1
                 t = 0.0
-        elif not np.isfinite(t) or t <= self.t:
+        elif not np.isfinite(t_source):  # one fault per such tick: step one control period
             self.counters.clock_faults += 1
-            t = self.t + p.motion.control_period
-            dt = p.motion.control_period
+            t = self.t + period
+            dt = period
         else:
-            dt = min(t - self.t, p.motion.max_tick)
+            t = t_source + self.time_offset
+            if t <= self.t:
+                # The source stepped back (a bag replay restarting) or repeated a time: one fault, and the
+                # source is followed from here, shifted so that the state's time goes on one control period
+                # later (ages, the neighbour table, the broadcast schedule and the day/night clock run on
+                # without a step).  Not shifting would count a fault on every tick until the source caught up,
+                # and a source ticking at the control period never would.
+                self.counters.clock_faults += 1
+                self.time_offset = self.t + period - t_source
+                t = self.t + period
+                dt = period
+            else:
+                dt = min(t - self.t, p.motion.max_tick)
         self.dt = dt if dt > 0 else p.motion.control_period
         self.t = t
         if p.position.dead_reckoning and dt > 0:
