@@ -438,6 +438,69 @@ def test_play_republishes_raw_with_clock(ros, executor, tmp_path: Path) -> None:
     assert cli.main(["play", str(bag), "--rate", "100", "--delay", "0"]) == 0
 
 
+def test_play_skips_a_log_time_beyond_ros_time_counted_not_crashing(ros, executor, tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from nerd_herd_ros import cli
+    from nerd_herd_ros.bag import metadata as md
+    from nerd_herd_ros.bag import msgdefs
+    from nerd_herd_ros.bag.writer import BagWriter
+    from nerd_herd_ros.ros.player import MAX_LOG_TIME_NS, Player
+
+    assert MAX_LOG_TIME_NS == (2**31 - 1) * 1_000_000_000 + 999_999_999  # the largest builtin_interfaces/Time
+    bag = tmp_path / "bag"
+    w = BagWriter(bag)
+    qos = [md.qos_profile(reliability="reliable")]
+    string_type = "std_msgs/msg/String"
+    ch = w.add_topic("/note", string_type, msgdefs.message_definition(string_type), offered_qos_profiles=qos)
+    n = 5
+    times = [1_000_000_000 + i * 10_000_000 for i in range(n)] + [MAX_LOG_TIME_NS + 1, 2**63]
+    for i, t_ns in enumerate(times):
+        w.write(ch, t_ns, t_ns, serialize_message(String(data=str(i))))
+    w.close()
+
+    got: dict[str, list] = {"note": [], "clock": []}
+    sub_node = Node("play_bad_time_sub")
+    sub_node.create_subscription(String, "/note", lambda m: got["note"].append(m.data), 100)
+    sub_node.create_subscription(Clock, "/clock", lambda m: got["clock"].append(m), 100)
+    executor.add_node(sub_node)
+    player_node = Node("play_bad_time_player")
+    try:
+        player = Player(player_node, bag, rate=1.0, clock=True)
+        assert _spin_until(executor, lambda: all(x.get_subscription_count() for x in player.publishers.values()),
+                           10.0)
+        result: dict[str, object] = {}
+
+        def run() -> None:
+            try:
+                result["counts"] = player.play(should_stop=lambda: time.monotonic() > deadline)
+            except BaseException as exc:  # the failure is asserted below
+                result["error"] = exc
+
+        deadline = time.monotonic() + 20.0
+        th = threading.Thread(target=run)
+        th.start()
+        _spin_until(executor, lambda: not th.is_alive() and len(got["note"]) >= n and len(got["clock"]) >= n, 15.0)
+        th.join()
+        assert "error" not in result, result.get("error")
+        assert time.monotonic() < deadline  # finished, not waiting for the corrupt log times
+        assert got["note"] == [str(i) for i in range(n)]
+        assert player.published["/note"] == n
+        assert player.rejected_times == 2
+        assert [c.clock.sec * 10**9 + c.clock.nanosec for c in got["clock"]] == times[:n]
+    finally:
+        player_node.destroy_node()
+    # The command reports the skipped messages and still ends normally.
+    capsys.readouterr()
+    assert cli.main(["play", str(bag), "--clock", "--delay", "0"]) == 0
+    out = capsys.readouterr()
+    assert "published 5 messages" in out.out and "2 messages skipped" in out.out
+
+
 @pytest.mark.parametrize(("flag", "value"), [
     ("--chunk-interval", "nan"), ("--chunk-interval", "inf"), ("--chunk-interval", "0"), ("--chunk-interval", "-1"),
     ("--duration", "nan"), ("--duration", "inf"), ("--duration", "0"), ("--duration", "x"),

@@ -139,7 +139,9 @@ def play(args: argparse.Namespace) -> int:
             delay = 0.0
             if not args.loop or stop["signal"] is not None:
                 break
-        print(f"{args.bag}: published {sum(counts.values())} messages on {len(counts)} topics"
+        skipped = (f", {player.rejected_times} messages skipped (log time beyond 2^31 s)"
+                   if player.rejected_times else "")
+        print(f"{args.bag}: published {sum(counts.values())} messages on {len(counts)} topics{skipped}"
               + (f" (stopped by signal {stop['signal']})" if stop["signal"] else ""))
     finally:
         if node is not None:

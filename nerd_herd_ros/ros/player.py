@@ -7,6 +7,12 @@ each message's log time is published before it (and a recorded ``/clock``
 topic is not replayed, so there is one clock); otherwise a ``/clock`` topic
 recorded in the bag is replayed like any other, which is the simulator's own
 sim time.  Either way, nodes with ``use_sim_time`` run on the bag's sim time.
+
+A message whose log time a ``builtin_interfaces/Time`` cannot carry (beyond
+2^31 s: its ``sec`` is an int32) is corrupt: it is skipped, neither waited for
+nor published (with ``clock=True`` its /clock would wrap to a negative time, or
+fail the message's field check), and counted in :attr:`Player.rejected_times`
+with a throttled warning.
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ from nerd_herd_ros.bag import reader
 from nerd_herd_ros.ros.recorder import compile_patterns, message_class
 
 CLOCK_TOPIC = "/clock"
+#: The latest log time (ns) a builtin_interfaces/Time can carry (int32 sec); later ones are corrupt.
+MAX_LOG_TIME_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999
 
 
 def publisher_qos(offered: list[dict]) -> QoSProfile:
@@ -69,6 +77,8 @@ class Player:
             self._clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(
                 depth=1, reliability=QoSReliabilityPolicy.RELIABLE))
         self.published: dict[str, int] = dict.fromkeys(self.publishers, 0)
+        #: Messages skipped for a log time beyond :data:`MAX_LOG_TIME_NS` (over every :meth:`play`).
+        self.rejected_times = 0
 
     def _publish_clock(self, t_ns: int) -> None:
         from builtin_interfaces.msg import Time
@@ -87,6 +97,12 @@ class Player:
         last_clock = -1
         pubs = self.publishers
         for m in reader.iter_messages(self.bag, topics=None if self._clock_pub else topics):
+            if m.log_time > MAX_LOG_TIME_NS:
+                self.rejected_times += 1
+                self.node.get_logger().warning(
+                    f"{m.topic}: log time {m.log_time} ns is beyond what a ROS time can carry (2^31 s): message "
+                    f"skipped; {self.rejected_times} skipped so far", throttle_duration_sec=5.0)
+                continue
             if first is None:
                 first = m.log_time
             due = t_wall0 + (m.log_time - first) * 1e-9 / self.rate
