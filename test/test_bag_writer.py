@@ -504,6 +504,53 @@ def test_a_finished_bag_with_a_corrupt_chunk_is_an_error_naming_file_and_offset(
     assert str(bad) in str(e.value) and f"offset {off}" in str(e.value) and "crc" in str(e.value).lower()
 
 
+@pytest.mark.parametrize("chunk", [0, 3, -1])
+def test_info_verify_finds_a_damaged_chunk_that_the_summary_hides(tmp_path: Path, chunk: int,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from nerd_herd_ros import cli
+
+    write_bag(tmp_path / "b", n=300, chunk_size=4096)
+    src = tmp_path / "b" / "b_0.mcap"
+    n_chunks = len(_chunk_offsets(src))
+    bad_dir = tmp_path / "bad"
+    shutil.copytree(tmp_path / "b", bad_dir)
+    off = _damage(src, bad_dir / "b_0.mcap", chunk)
+    lost = _messages_per_chunk(src)[chunk]
+    # Without --verify the finished bag's summary is trusted: nothing looks wrong.
+    assert cli.main(["info", str(bad_dir)]) == 0
+    assert "Verify" not in capsys.readouterr().out
+    # The sound bag verifies.
+    assert cli.main(["info", str(tmp_path / "b"), "--verify"]) == 0
+    out = capsys.readouterr().out
+    assert f"Verify:            b_0.mcap: OK, {n_chunks} chunks read, 600 messages" in out
+    # The damaged one: the chunk named by offset, exit code 1.
+    assert cli.main(["info", str(bad_dir), "--verify"]) == 1
+    cap = capsys.readouterr()
+    assert "b_0.mcap: DAMAGED" in cap.out
+    assert f"1 damaged chunk(s) (CRC, length or decompression) at byte offset {off}" in cap.out
+    assert f"the summary section claims 600 messages, {600 - lost} are readable" in cap.out
+    assert "damaged" in cap.err and str(bad_dir) in cap.err
+    assert cli.main(["info", str(bad_dir / "b_0.mcap"), "--verify", "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["message_count"] == 600  # the summary's claim, still shown
+    (f,) = data["verify"]["files"]
+    assert not data["verify"]["ok"] and f["damaged_chunk_offsets"] == [off] and f["chunks"] == n_chunks
+    assert f["messages"] == 600 - lost and f["summary_messages"] == 600
+
+
+def test_verify_of_a_truncated_bag_reports_damage_but_not_the_cut(tmp_path: Path) -> None:
+    w = write_bag(tmp_path / "live", n=300, chunk_size=4096, close=False)
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    w.close()
+    (check,) = reader.verify(crashed.parent)
+    assert check.truncated and check.ok and check.summary_messages is None and check.chunks > 0
+    _damage(tmp_path / "live" / "live_0.mcap", tmp_path / "both.mcap", 1, truncate=True)
+    (check,) = reader.verify(tmp_path / "both.mcap")
+    assert check.truncated and not check.ok and len(check.bad_chunk_offsets) == 1
+
+
 @pytest.mark.parametrize("claimed", [2**39, 2**40 - 1, 2**40, 2**63, "size+1", "size+100"])
 @pytest.mark.parametrize("op", ["chunk", "metadata"])
 def test_a_record_longer_than_the_file_is_truncation(tmp_path: Path, claimed: int | str, op: str) -> None:

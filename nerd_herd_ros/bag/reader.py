@@ -138,6 +138,8 @@ class ScanResult:
     bad_chunk_offsets: list[int] = field(default_factory=list)
     #: complete messages whose channel was never declared (its Channel record was in a damaged part): not yielded
     unknown_channel_messages: int = 0
+    #: top-level chunk records met (damaged ones included)
+    chunks: int = 0
     footer: bool = False
     rosbag2_metadata: str | None = None
 
@@ -213,6 +215,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 res.messages += 1
                 yield BagMessage(ch, log, pub, bytes(body[22:]))
         elif op == w.OP_CHUNK and not inner:
+            res.chunks += 1
             yield from chunk(body, partial=False)
         elif op == w.OP_METADATA:
             name, o = _read_str(body, 0)
@@ -255,6 +258,7 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
             if len(body) < length:
                 res.truncated = True
                 if op == w.OP_CHUNK:
+                    res.chunks += 1
                     try:
                         yield from chunk(memoryview(body), partial=True)
                     except (struct.error, ValueError, UnicodeDecodeError):
@@ -370,6 +374,59 @@ def summarize(path: str | os.PathLike[str]) -> BagSummary:
         notes.append("no metadata.yaml (the recorder did not finish)")
     return BagSummary(Path(path), files, size, storage, distro, start or 0, end, count,
                       sorted(topics.values(), key=lambda t: t.name), complete, notes)
+
+
+# -- verification -----------------------------------------------------------------------------------------
+@dataclass
+class FileCheck:
+    """What :func:`verify` found in one ``.mcap`` file of a bag."""
+
+    path: Path
+    chunks: int
+    messages: int  #: complete messages read from the undamaged records
+    bad_chunk_offsets: list[int]
+    unknown_channel_messages: int
+    truncated: bool
+    #: messages the file's summary section claims (None: no summary, a file the recorder did not finish)
+    summary_messages: int | None
+
+    @property
+    def problems(self) -> list[str]:
+        """One line per kind of damage (empty: the file is sound)."""
+        out = []
+        if self.bad_chunk_offsets:
+            out.append(f"{len(self.bad_chunk_offsets)} damaged chunk(s) (CRC, length or decompression) at byte "
+                       f"offset {', '.join(map(str, self.bad_chunk_offsets))}")
+        if self.unknown_channel_messages:
+            out.append(f"{self.unknown_channel_messages} message(s) of channels never declared (their definition "
+                       "was in a damaged part)")
+        if self.summary_messages is not None and self.summary_messages != self.messages:
+            out.append(f"the summary section claims {self.summary_messages} messages, "
+                       f"{self.messages} are readable")
+        return out
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def verify(path: str | os.PathLike[str]) -> list[FileCheck]:
+    """Read every record of every file of a bag, checking each chunk's CRC (and decompression).
+
+    Unlike :func:`summarize`, which trusts a finished file's summary section,
+    this reads the whole data section; a file cut off by a crash
+    (``truncated``) is not damage by itself.
+    """
+    files, _ = bag_files(path)
+    out = []
+    for f in files:
+        summary = _summary_of_file(f)
+        res = ScanResult()
+        for _ in scan(f, res):
+            pass
+        out.append(FileCheck(f, res.chunks, res.messages, list(res.bad_chunk_offsets), res.unknown_channel_messages,
+                             res.truncated, None if summary is None else int(summary.statistics.message_count)))
+    return out
 
 
 # -- iteration --------------------------------------------------------------------------------------------

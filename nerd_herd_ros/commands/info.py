@@ -1,4 +1,5 @@
-"""``nerd_herd info``: summarise a bag (works without ROS); ``--recover`` repairs a truncated one."""
+"""``nerd_herd info``: summarise a bag (works without ROS); ``--recover`` repairs a truncated one, ``--verify``
+reads every chunk and checks its CRC."""
 
 from __future__ import annotations
 
@@ -20,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--recover", nargs="?", const="", metavar="OUT",
                    help="rewrite every complete message of a truncated bag into a new, finished bag OUT "
                    "(default: BAG_recovered; `info --recover BAG` recovers BAG into BAG_recovered)")
+    p.add_argument("--verify", action="store_true",
+                   help="also read every chunk and check its CRC (the summary of a finished bag is otherwise "
+                   "trusted): damaged chunks are listed and the exit code is 1")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -66,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
                      if res.unknown_channel_messages else "") + f") into {out}")
             path = out
         s = reader.summarize(path)
+        checks = reader.verify(path) if getattr(args, "verify", False) else None
     except (reader.BagReadError, BagError, OSError) as exc:
         print(f"nerd_herd info: {exc}", file=sys.stderr)
         return 1
+    code = 0 if checks is None or all(c.ok for c in checks) else 1
     dur = s.duration_ns * 1e-9
     if args.json:
         print(json.dumps({
@@ -79,8 +85,13 @@ def run(args: argparse.Namespace) -> int:
                         "rate_hz": t.message_count / dur if dur > 0 else None,
                         "serialization_format": t.serialization_format} for t in s.topics],
             "notes": s.notes,
-        }, indent=2))
-        return 0
+        } | ({} if checks is None else {"verify": {
+            "ok": code == 0,
+            "files": [{"file": str(c.path), "chunks": c.chunks, "messages": c.messages,
+                       "damaged_chunk_offsets": c.bad_chunk_offsets, "truncated": c.truncated,
+                       "summary_messages": c.summary_messages, "problems": c.problems} for c in checks],
+        }}), indent=2))
+        return code
     rate = f" ({s.message_count / dur:.1f} /s)" if dur > 0 else ""
     lines = [
         f"Files:             {', '.join(f.name for f in s.files)}",
@@ -100,5 +111,12 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"  {t.name:<{width}}  {t.type:<{twidth}}  {t.message_count:>8}  {hz}  {t.serialization_format}")
     for note in s.notes:
         lines.append(f"Note: {note}")
+    for c in checks or []:
+        state = "OK" if c.ok else "DAMAGED"
+        lines.append(f"Verify:            {c.path.name}: {state}, {c.chunks} chunks read, {c.messages} messages"
+                     + (" (truncated)" if c.truncated else ""))
+        lines.extend(f"  {problem}" for problem in c.problems)
     print("\n".join(lines))
-    return 0
+    if code:
+        print(f"nerd_herd info: {path}: damaged (see Verify above)", file=sys.stderr)
+    return code
