@@ -77,6 +77,16 @@ class BodyGeometry:
         return (self.fork_length / 2.0, 0.5 * max(length, self.width))
 
     @property
+    def footprint(self) -> tuple[float, float]:
+        """Circle (x offset, radius) containing the whole body, chassis and fork, whatever its heading.
+
+        The body spans x from the chassis back to the fork tips and y across its width, so the smallest
+        such circle sits half the fork length ahead of the origin, its radius half the body's diagonal.
+        """
+        back = -self.chassis_length / 2.0
+        return ((back + self.tip) / 2.0, float(np.hypot((self.tip - back) / 2.0, self.width / 2.0)))
+
+    @property
     def reach(self) -> float:
         """Distance from the body origin to its farthest point."""
         return float(np.hypot(self.tip, self.width / 2.0))

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: Radius (m) of the arena walls: segments on the arena's boundary lines, so each reaches this far inside.
+WALL_RADIUS = 0.05
+
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
     """Angles wrapped to [-pi, pi)."""

@@ -20,7 +20,7 @@ import pymunk.batch as batch
 from nerd_herd_ros.sim import kernels
 from nerd_herd_ros.sim.body import BodyGeometry
 from nerd_herd_ros.sim.config import SimConfig
-from nerd_herd_ros.sim.geometry import boxes_array
+from nerd_herd_ros.sim.geometry import WALL_RADIUS, boxes_array
 
 ROBOT_CT = 1
 PUCK_CT = 2
@@ -103,11 +103,10 @@ class Physics:
     def _add_walls(self) -> None:
         a = self.cfg.arena
         static = self.space.static_body
-        thick = 0.05
         w, h = a.width, a.height
         segments = [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]
         for p0, p1 in segments:
-            s = pymunk.Segment(static, p0, p1, thick)
+            s = pymunk.Segment(static, p0, p1, WALL_RADIUS)
             s.friction = 0.6
             s.collision_type = WALL_CT
             self.space.add(s)
