@@ -41,8 +41,8 @@
       start: random
       # Rectangle x0, y0, x1, y1 used by start=region and start=packed (empty: arena centre).
       start_region: []
-      # Centre spacing of a packed start, metres.
-      packed_spacing: 0.36
+      # Centre spacing of a packed start, metres: the block's grid holds the circles that contain each robot's body and fork (diameter hypot(length, width), 0.36 m for the default robots; a smaller spacing is an error), so 0.37 leaves about 1 cm between them.
+      packed_spacing: 0.37
     pucks:
       # Number of pucks.
       count: 20

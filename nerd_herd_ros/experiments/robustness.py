@@ -135,7 +135,7 @@ def _fixed_layout(cfg_mapping: dict[str, Any], layout_seed: int) -> np.ndarray:
     from nerd_herd_ros.sim.placement import place
 
     cfg = c5.sim_config(cfg_mapping)
-    poses, _ = place(cfg, BodyGeometry.from_config(cfg).reach * 0.95, np.random.default_rng(int(layout_seed)))
+    poses, _ = place(cfg, BodyGeometry.from_config(cfg), np.random.default_rng(int(layout_seed)))
     return poses
 
 

@@ -67,7 +67,14 @@ class RobotConfig:
         "Rectangle x0, y0, x1, y1 used by start=region and start=packed (empty: arena centre).",
         length_multiple=4,
     )
-    packed_spacing: float = param(0.36, "Centre spacing of a packed start, metres.", low=0.2, high=5.0)
+    packed_spacing: float = param(
+        0.37,
+        "Centre spacing of a packed start, metres: the block's grid holds the circles that contain each robot's "
+        "body and fork (diameter hypot(length, width), 0.36 m for the default robots; a smaller spacing is an "
+        "error), so 0.37 leaves about 1 cm between them.",
+        low=0.2,
+        high=5.0,
+    )
 
 
 @dataclass

@@ -1,4 +1,11 @@
-"""Initial placement of robots and pucks; failures name the field to change."""
+"""Initial placement of robots and pucks; failures name the field to change.
+
+Every shape is placed with its true extent: a robot as the circle that
+contains its chassis and fork (:attr:`BodyGeometry.footprint`, centred ahead of
+the body origin), a puck as its disc, and the arena walls as the
+:data:`~nerd_herd_ros.sim.geometry.WALL_RADIUS` they reach inside the arena, so
+nothing starts touching a wall, an obstacle or another body.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,14 @@ import math
 import numpy as np
 
 from nerd_herd_ros.params import ConfigError
+from nerd_herd_ros.sim.body import BodyGeometry
 from nerd_herd_ros.sim.config import SimConfig
-from nerd_herd_ros.sim.geometry import boxes_array
+from nerd_herd_ros.sim.geometry import WALL_RADIUS, boxes_array
+
+#: Clearance (m) kept between a puck and anything else at the start.
+PUCK_CLEARANCE = 0.002
+
+Rect = tuple[float, float, float, float]
 
 
 class _Grid:
@@ -41,9 +54,16 @@ def _disc_clear_of_boxes(x: float, y: float, r: float, boxes: np.ndarray) -> boo
     return True
 
 
+def _inside_walls(cfg: SimConfig, region: Rect) -> Rect:
+    """``region`` cut to the part of the arena the walls leave free."""
+    x0, y0, x1, y1 = region
+    return (max(x0, WALL_RADIUS), max(y0, WALL_RADIUS),
+            min(x1, cfg.arena.width - WALL_RADIUS), min(y1, cfg.arena.height - WALL_RADIUS))
+
+
 def _sample(
     count: int,
-    region: tuple[float, float, float, float],
+    region: Rect,
     radius: float,
     blocked: np.ndarray,
     grid: _Grid,
@@ -52,8 +72,9 @@ def _sample(
     where: str,
     disc: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
+    """Centres of ``count`` discs of ``radius`` lying inside ``region`` (and within ``disc`` if given)."""
     x0, y0, x1, y1 = region
-    area = math.pi * disc[2] ** 2 if disc is not None else (x1 - x0) * (y1 - y0)
+    area = math.pi * disc[2] ** 2 if disc is not None else max(x1 - x0, 0.0) * max(y1 - y0, 0.0)
     # Random sequential packing of discs jams near 55 % cover: fail at once beyond that.
     if count * math.pi * radius**2 > 0.55 * area:
         raise ConfigError(f"{field}: {count} footprints of radius {radius:.2f} m cannot fit {where} "
@@ -71,13 +92,15 @@ def _sample(
         if disc is None:
             x = rng.uniform(x0 + radius, x1 - radius) if x1 - x0 > 2 * radius else math.nan
             y = rng.uniform(y0 + radius, y1 - radius) if y1 - y0 > 2 * radius else math.nan
+            if math.isnan(x) or math.isnan(y):
+                raise ConfigError(f"{field}: the region {where} (inside the walls) is smaller than one footprint")
         else:
             cx, cy, cr = disc
             rho = cr * math.sqrt(rng.uniform())
             phi = rng.uniform(0, 2 * math.pi)
             x, y = cx + rho * math.cos(phi), cy + rho * math.sin(phi)
-        if math.isnan(x) or math.isnan(y):
-            raise ConfigError(f"{field}: the region {where} is smaller than one footprint")
+            if not (x0 + radius <= x <= x1 - radius and y0 + radius <= y <= y1 - radius):
+                continue
         if not _disc_clear_of_boxes(x, y, radius, blocked):
             continue
         if not grid.free(x, y, radius, radius + grid.cell):
@@ -88,28 +111,37 @@ def _sample(
     return out
 
 
-def place(cfg: SimConfig, robot_radius: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Robot poses ``(n, 3)`` and puck positions ``(p, 2)`` for a new run."""
+def place(cfg: SimConfig, geom: BodyGeometry, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Robot poses ``(n, 3)`` and puck positions ``(p, 2)`` for a new run.
+
+    The robots' footprint circles (``geom.footprint``) and the pucks are kept
+    clear of the walls, the obstacles, the drop-off edges and one another; the
+    poses are those of the body origins (the chassis centres).
+    """
     a = cfg.arena
+    dx, robot_r = geom.footprint
+    puck_r = cfg.pucks.radius + PUCK_CLEARANCE
     obstacles = boxes_array(a.obstacles)
     edges = boxes_array(a.edge)
     blocked = np.concatenate([obstacles, edges]) if edges.size else obstacles
-    grid = _Grid(cell=max(2 * robot_radius, 0.1))
+    arena = _inside_walls(cfg, (0.0, 0.0, a.width, a.height))
+    # Every disc's radius is at most half a cell, so a reach of radius + cell covers every neighbour.
+    grid = _Grid(cell=max(2 * robot_r, 2 * puck_r, 0.1))
     # Pucks first: robots must not start on top of the pile.
     px, py, pr = cfg.pucks.pile
     pucks = _sample(
-        cfg.pucks.count, (0.0, 0.0, a.width, a.height), cfg.pucks.radius + 0.002, blocked, grid, rng,
-        "pucks.count", "in pucks.pile", disc=(px, py, pr),
+        cfg.pucks.count, arena, puck_r, blocked, grid, rng, "pucks.count", "in pucks.pile", disc=(px, py, pr),
     ) if cfg.pucks.count else np.empty((0, 2))
-    # Keep robots clear of the pile as a whole.
+    # Keep robots clear of the pile as a whole (and, through the grid, of every puck).
     pile_guard = np.array([[px - pr, py - pr, px + pr, py + pr]]) if cfg.pucks.count else np.empty((0, 4))
     robot_blocked = np.concatenate([blocked, pile_guard])
     n = cfg.robots.count
     start = cfg.robots.start
     region = tuple(cfg.robots.start_region) if cfg.robots.start_region else None
     if start == "packed":
-        xy = _packed(cfg, n, region)
-        if not all(_disc_clear_of_boxes(x, y, robot_radius, robot_blocked) for x, y in xy):
+        centres = _packed(cfg, n, region, robot_r, arena)
+        if not all(_disc_clear_of_boxes(x, y, robot_r, robot_blocked) and grid.free(x, y, robot_r, robot_r + grid.cell)
+                   for x, y in centres):
             raise ConfigError("robots.start_region: the packed block overlaps an obstacle, edge or the puck pile")
     else:
         if start == "home":
@@ -120,13 +152,21 @@ def place(cfg: SimConfig, robot_radius: float, rng: np.random.Generator) -> tupl
             where, reg = "in robots.start_region", region
         else:
             where, reg = "in the arena", (0.0, 0.0, a.width, a.height)
-        xy = _sample(n, reg, robot_radius, robot_blocked, grid, rng, "robots.count", where)  # type: ignore[arg-type]
+        centres = _sample(n, _inside_walls(cfg, reg), robot_r, robot_blocked, grid, rng,  # type: ignore[arg-type]
+                          "robots.count", where)
     heading = rng.uniform(-math.pi, math.pi, size=n)
+    # The footprint's centre lies dx ahead of the body origin.
+    xy = centres - dx * np.column_stack([np.cos(heading), np.sin(heading)])
     return np.column_stack([xy, heading]), pucks
 
 
-def _packed(cfg: SimConfig, n: int, region: tuple[float, ...] | None) -> np.ndarray:
+def _packed(cfg: SimConfig, n: int, region: tuple[float, ...] | None, robot_r: float, arena: Rect) -> np.ndarray:
+    """Footprint centres of a square block at ``robots.packed_spacing``: footprints at most touch."""
     s = cfg.robots.packed_spacing
+    if s < 2 * robot_r:
+        raise ConfigError(f"robots.packed_spacing: {s:g} m is less than the {2 * robot_r:.4f} m a robot needs "
+                          "(the diameter of the circle containing its body and fork, whatever its heading); "
+                          "use a larger spacing")
     side = int(math.ceil(math.sqrt(max(n, 1))))
     if region is None:
         cx, cy = cfg.arena.width / 2, cfg.arena.height / 2
@@ -136,8 +176,9 @@ def _packed(cfg: SimConfig, n: int, region: tuple[float, ...] | None) -> np.ndar
     x = cx + (k % side - (side - 1) / 2) * s
     y = cy + (k // side - (side - 1) / 2) * s
     xy = np.column_stack([x, y])
-    margin = s / 2
-    if np.any(xy[:, 0] < margin) or np.any(xy[:, 1] < margin) or np.any(xy[:, 0] > cfg.arena.width - margin) \
-            or np.any(xy[:, 1] > cfg.arena.height - margin):
-        raise ConfigError(f"robots.count: a packed block of {n} robots at spacing {s} m does not fit in the arena")
+    x0, y0, x1, y1 = arena
+    if np.any(xy[:, 0] < x0 + robot_r) or np.any(xy[:, 1] < y0 + robot_r) or np.any(xy[:, 0] > x1 - robot_r) \
+            or np.any(xy[:, 1] > y1 - robot_r):
+        raise ConfigError(f"robots.count: a packed block of {n} robots at spacing {s} m does not fit in the arena "
+                          "inside its walls")
     return xy

@@ -94,7 +94,7 @@ class Simulator:
         seed = self.cfg.seed if seed is None else seed
         self.seed = int(seed)
         self.rngs = rngmod.streams(self.seed)
-        poses, pucks = place(self.cfg, self.geom.reach * 0.95, self.rngs["placement"])
+        poses, pucks = place(self.cfg, self.geom, self.rngs["placement"])
         self.hw = Hardware.draw(self.cfg, self.n, self.rngs["hardware"])
         self.physics = Physics(self.cfg, self.geom, poses, pucks)
         self.sensors = SensorModel(self.cfg, self.geom, self.hw, self.obstacles, self.edges)
