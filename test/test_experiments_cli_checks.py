@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from nerd_herd_ros.experiments import Protocol
+from nerd_herd_ros.experiments.base import Analysis, Experiment
 
 BAD_OVERRIDES = [
     (["--set", "arena=[1,"], r"arena: the value '\[1,' is not valid YAML"),
@@ -99,3 +101,40 @@ def test_checked_option_leaves_the_default_alone() -> None:
 def test_protocol_duration_must_be_finite_and_positive(duration: float) -> None:
     with pytest.raises(ValueError, match="duration"):
         P.replaced(duration=duration)
+
+
+class _RefusingWorld(Experiment):
+    """A trial that builds its world from an option, as the real experiments do (``SimConfig`` refuses it)."""
+
+    name = "refusing"
+    title = "a trial whose world refuses an option"
+    claim = "nothing"
+    protocol = Protocol(trials=2, robots=1, duration=1.0, options={"arena": 5.0})
+
+    def trial(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
+        from nerd_herd_ros.params import build
+        from nerd_herd_ros.sim.config import SimConfig
+
+        build(SimConfig, {"arena": {"width": config["arena"], "height": config["arena"]}})
+        return {"metric": 1.0}
+
+    def analyse(self, rows: list[dict[str, Any]], protocol: Protocol, out_dir: Path) -> Analysis:
+        return Analysis(headline={}, verdict="reproduced", section="body")
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_option_a_trial_refuses_exits_2_without_a_traceback(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str], jobs: str) -> None:
+    import re
+
+    from nerd_herd_ros.cli import main
+    from nerd_herd_ros.experiments import registry
+
+    monkeypatch.setattr(registry, "get", lambda name: _RefusingWorld())
+    out = tmp_path / "out"
+    code = main(["experiment", "refusing", "--out", str(out), "--jobs", jobs, "--quiet", "--set", "arena=-1"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "invalid configuration" in err and "arena.width: -1.0 is outside the allowed range" in err, err
+    assert re.search(r"trial [01] of cell 0 refused", err) and "Traceback" not in err  # either may fail first
+    assert not (out / "refusing").exists() and list(out.iterdir()) == []  # nothing half written

@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from nerd_herd_ros.params import ConfigError
+
 from .base import FIGDIR, Analysis, Experiment, Protocol
 from .progress import ProgressBar, clock
 
@@ -115,6 +117,9 @@ def _run_task(experiment: Experiment, task: Task) -> tuple[int, int, dict[str, A
     cpu = time.process_time()
     try:
         metrics = experiment.trial(dict(task.config), task.seed)
+    except ConfigError as exc:  # an option the trial's world or controllers refuse: a user error, not a crash
+        raise ConfigError(f"{experiment.name}: trial {task.trial} of cell {task.cell} refused its configuration "
+                          f"(check the --set options): {exc}") from exc
     except Exception as exc:  # name the trial: the traceback alone does not say which one failed
         raise RuntimeError(f"{experiment.name}: trial {task.trial} of cell {task.cell} "
                            f"(config {task.config}, seed {task.seed}) failed: {exc!r}") from exc
