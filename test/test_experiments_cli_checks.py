@@ -24,6 +24,10 @@ BAD_OVERRIDES = [
     (["--duration", "nan"], "duration must be finite positive"),
     (["--duration", "0"], "duration must be finite positive"),
     (["--seed", "-1"], "seed must be a non-negative integer"),
+    # options checked by the experiment's cells (before any trial), not only inside a trial or its analysis
+    (["foraging", "--set", "sample=0"], "option sample: expected seconds > 0, got 0.0"),
+    (["foraging", "--set", "sample=-30"], "option sample: expected seconds > 0, got -30.0"),
+    (["learning", "--set", "start=sideways"], "option start: expected home, random or either, got 'sideways'"),
 ]
 
 
@@ -35,8 +39,11 @@ def test_bad_overrides_exit_2_naming_the_option(tmp_path: Path, capsys: pytest.C
     from nerd_herd_ros.cli import main
 
     out = tmp_path / "out"
+    name = "dispersion"
+    if extra[0] in ("foraging", "learning"):
+        name, extra = extra[0], extra[1:]
     try:
-        code = main(["experiment", "dispersion", "--out", str(out), "--trials", "1", "--duration", "5", "--quiet",
+        code = main(["experiment", name, "--out", str(out), "--trials", "1", "--duration", "5", "--quiet",
                      *extra])
     except SystemExit as exc:  # argparse's own errors
         code = exc.code

@@ -158,6 +158,8 @@ class ForagingExperiment(Experiment):
     protocol = Protocol(trials=4, robots=20, duration=900.0, options=dict(DEFAULT_OPTIONS))
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
+        if not float(protocol.options["sample"]) > 0:  # the analysis divides the duration by it
+            raise ValueError(f"option sample: expected seconds > 0, got {protocol.options['sample']!r}")
         sizes = sorted({int(n) for n in protocol.options["sizes"] if 1 <= int(n) <= int(protocol.robots)})
         if not sizes:
             raise ValueError(f"no group size of {protocol.options['sizes']} is at most --robots {protocol.robots}")

@@ -212,6 +212,9 @@ class LearningExperiment(Experiment):
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         from .learning_policies import check_names
 
+        start = protocol.options.get("start", "either")
+        if start not in ("home", "random", "either"):  # checked here too: before any trial runs
+            raise ValueError(f"option start: expected home, random or either, got {start!r}")
         cells: list[dict[str, Any]] = [{"strategy": s} for s in STRATEGIES]
         k = int(protocol.options.get("scaling", 0) or 0)
         if k > 0 and k != protocol.robots:
