@@ -66,9 +66,30 @@ def test_a_failing_rerun_leaves_the_finished_results_untouched(finished: Path, f
     with pytest.raises(error):
         _run(finished, trials=3, options={"fail": failure, "value": 5.0})
     assert _snapshot(finished / "fake") == before
-    assert sorted(p.name for p in finished.iterdir()) == ["REPORT.md", "fake", "other"]  # no partial left
+    kept = ["fake.unanalysed"] if failure == "analysis" else []  # finished trials are kept (next test)
+    assert sorted(p.name for p in finished.iterdir()) == sorted(["REPORT.md", "fake", "other", *kept])  # no partial
     again = runner.reanalyse(FakeExperiment(), out=finished, echo=False)
     assert len(again.rows) == 4
+
+
+def test_a_failed_analysis_keeps_the_finished_trials_for_reanalyse(finished: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    for k in (1, 2):  # a second failure does not overwrite the first one's trials
+        with pytest.raises(ValueError, match="analysis failed"):
+            _run(finished, trials=3, options={"fail": "analysis", "value": 5.0 + k})
+        kept = finished / ("fake.unanalysed" if k == 1 else "fake.unanalysed-2")
+        assert str(kept) in capsys.readouterr().err
+        assert len((kept / "trials.jsonl").read_text().splitlines()) == 6
+        assert {"config.json", "results.csv", "timing.csv"} <= {p.name for p in kept.iterdir()}
+    assert json.loads((finished / "fake.unanalysed" / "trials.jsonl").read_text().splitlines()[0])["metric"] == 6.0
+    # once the analysis is fixed, the kept trials are reanalysed in place of the old run
+    shutil.rmtree(finished / "fake")
+    (finished / "fake.unanalysed").rename(finished / "fake")
+    config = json.loads((finished / "fake" / "config.json").read_text())
+    config["protocol"]["options"]["fail"] = ""
+    (finished / "fake" / "config.json").write_text(json.dumps(config))
+    again = runner.reanalyse(FakeExperiment(), out=finished, echo=False)
+    assert again.analysis.headline == {"n": 6, "sum": 6.0 * 3 + 12.0 * 3}
 
 
 def test_a_successful_rerun_replaces_only_its_own_directory(finished: Path) -> None:

@@ -14,7 +14,9 @@
    (the same rows with the non-scalar detail), ``config.json`` (protocol,
    seed, cells), whatever figures and tables :meth:`Experiment.analyse`
    writes, ``section.md`` and ``summary.json`` (headline figures, verdict,
-   timing).
+   timing).  A run whose trials or analysis fail leaves a finished
+   ``out/<name>/`` as it was; if the trials finished but the analysis
+   failed, they are kept in ``out/<name>.unanalysed`` (for ``--reanalyse``).
 
 :func:`run_many` runs several experiments and writes ``out/REPORT.md``.
 """
@@ -345,6 +347,7 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
         shutil.rmtree(work)
     work.mkdir(parents=True)
     used_jobs = max(1, min(int(jobs), len(tasks) or 1))
+    rows_written = False
     try:
         write_json(work / "config.json", {
             "experiment": experiment.name,
@@ -357,10 +360,17 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
         })
         rows, trials_elapsed = execute(experiment, tasks, jobs=jobs, progress=progress)
         files = write_rows(rows, work) + [write_timing(rows, work)]
+        rows_written = True
         analysis, section = _finish(experiment, protocol, rows, seed, work, trials_elapsed, used_jobs, start)
         _replace_dir(work, out_dir)
     except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
+        if rows_written and work.is_dir():  # the trials finished: keep them for --reanalyse, never delete them
+            kept = _keep_unanalysed(work, out_dir)
+            print(f"nerd_herd experiment: the analysis of {experiment.name} failed; its {len(tasks)} trials' "
+                  f"results are kept in {kept} (move it to {out_dir} and run `nerd_herd experiment "
+                  f"{experiment.name} --reanalyse --out {out}` once the cause is fixed)", file=sys.stderr)
+        else:
+            shutil.rmtree(work, ignore_errors=True)
         raise
     elapsed = time.perf_counter() - start
     files += ["config.json", "section.md", "summary.json", *analysis.figures, *analysis.files]
@@ -371,6 +381,17 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
               f"({trials_elapsed:.1f} s, {used_jobs} workers), total {elapsed:.1f} s; files in {out_dir}")
     return RunResult(experiment.name, out_dir, protocol, rows, analysis, elapsed, trials_elapsed, used_jobs,
                      section, files)
+
+
+def _keep_unanalysed(work: Path, target: Path) -> Path:
+    """Rename ``work`` (finished trials, failed analysis) to ``<target>.unanalysed[-k]`` beside ``target``."""
+    kept = target.with_name(f"{target.name}.unanalysed")
+    k = 1
+    while kept.exists():
+        k += 1
+        kept = target.with_name(f"{target.name}.unanalysed-{k}")
+    os.rename(work, kept)
+    return kept
 
 
 def _replace_dir(new: Path, target: Path) -> None:
