@@ -279,3 +279,26 @@ def test_total_knowledge_planner_disperses_a_packed_group() -> None:
         if c4.dispersed(sim.ground_truth().poses, 0.75):
             break
     assert c4.dispersed(sim.ground_truth().poses, 0.75)
+
+
+def _following_rows(durations: dict[int, list[float]]) -> list[dict]:
+    """Synthetic following rows: per size, one trial per duration (every pair of the trial lasting it)."""
+    rows = []
+    for n, ds in durations.items():
+        for k, d in enumerate(ds):
+            rows.append({"cell": n - 2, "trial": k, "robots": n, "pair_duration_s": [d] * (n - 1),
+                         "pair_censored": [False] * (n - 1), "mean_pair_duration_s": d, "queue_intact_s": d})
+    return rows
+
+
+def test_following_verdict_needs_a_test_it_could_run(tmp_path: Path) -> None:
+    exp = registry.get("following")
+    protocol = exp.protocol.replaced(trials=1, duration=300.0)
+    one = exp.analyse(_following_rows({2: [100.0], 3: [101.0]}), protocol, tmp_path)
+    tests = one.headline["tests"]
+    assert math.isnan(tests["welch_trial_means"]["p_value"]) and math.isnan(tests["logrank_pairs"]["p_value"])
+    assert one.verdict == "partly reproduced"  # close means, but no test: not "reproduced"
+    assert "too few trials to test the difference" in one.section and "no significant difference" not in one.section
+    few = exp.analyse(_following_rows({2: [100.0, 110.0, 90.0], 3: [101.0, 95.0, 108.0]}),
+                      exp.protocol.replaced(trials=3, duration=300.0), tmp_path)
+    assert few.verdict == "reproduced" and "no significant difference" in few.section

@@ -81,6 +81,15 @@ def queue_poses(n: int, arena: float, spacing: float, heading: float) -> np.ndar
     return np.column_stack([xy, np.full(n, heading)])
 
 
+def _finding(welch: dict[str, Any], logrank: dict[str, Any]) -> str:
+    """What the two tests say about the difference, for the section."""
+    if welch["significant"] or logrank["significant"]:
+        return "a significant difference"
+    if not (math.isfinite(welch["p_value"]) or math.isfinite(float(logrank["p_value"]))):
+        return "too few trials to test the difference (at least 2 per size needed)"
+    return "no significant difference"
+
+
 class FollowingExperiment(Experiment):
     name = "following"
     title = "following: mean uninterrupted following duration, 2 vs 3 robots (Figs. 4-16, 4-17)"
@@ -170,7 +179,12 @@ class FollowingExperiment(Experiment):
                      "ratio": c4.ratio_ci(trial_mean[3], trial_mean[2], seed=3)}
             close = bool(math.isfinite(rel) and abs(rel) <= float(o["nearly_identical"]))
             significant = bool(w.significant or lr["significant"])
-            if not significant and close:
+            # "no significant difference" counts only if a test could be run (fewer than two trials or pairs
+            # per size: both p-values n/a, no evidence either way)
+            tested = math.isfinite(w.p_value) or math.isfinite(float(lr["p_value"]))
+            if not tested:
+                verdict = PARTLY
+            elif not significant and close:
                 verdict = REPRODUCED
             elif not significant or close:
                 verdict = PARTLY
@@ -226,7 +240,7 @@ class FollowingExperiment(Experiment):
                 f"({100 * tests['relative_difference']:+.0f} %, ratio {ratio['ratio']:.2f}, 95 % bootstrap CI "
                 f"{ratio['ci_low']:.2f}–{ratio['ci_high']:.2f}); Welch t-test on the trial means p "
                 f"{c4.fmt_p(w['p_value'])}, log-rank test on the censored pair durations p {c4.fmt_p(lr['p_value'])}"
-                f" — {'a significant' if (w['significant'] or lr['significant']) else 'no significant'} difference. "
+                f" — {_finding(w, lr)}. "
                 f"We call the means nearly identical when they differ by at most "
                 f"{100 * float(o['nearly_identical']):.0f} % of the two-robot mean: "
                 + ("they do." if close else "they do not.")
