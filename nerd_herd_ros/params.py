@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -294,6 +295,25 @@ def _deep_merge(dst: dict[str, Any], src: Mapping[str, Any], strict: str | None 
             dst[key] = dict(value) if isinstance(value, Mapping) else value
 
 
+class RosYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading numbers in exponent notation as ROS 2 does.
+
+    YAML 1.1 (PyYAML) takes ``1e-3``, ``1.5e3`` and ``.5e1`` for strings -- its floats need a dot and a
+    signed exponent -- while ROS 2's params-file parser reads them as doubles; without this a params file
+    that ``ros2 run --params-file`` accepts would be refused here ("expected float, got str").
+    """
+
+
+RosYamlLoader.add_implicit_resolver(  # copies SafeLoader's resolvers: yaml.safe_load is unchanged
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def safe_load(stream: Any) -> Any:
+    """``yaml.safe_load`` with :class:`RosYamlLoader` (exponent-notation numbers are floats)."""
+    return yaml.load(stream, Loader=RosYamlLoader)  # a SafeLoader subclass: safe
+
+
 def load_yaml(path: str | Path) -> Any:
     """Parse a YAML file, turning I/O, encoding and syntax errors into :class:`ConfigError`.
 
@@ -301,7 +321,7 @@ def load_yaml(path: str | Path) -> Any:
     """
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = safe_load(fh)
         check_keys(data)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc

@@ -115,6 +115,28 @@ def test_good_world_files(tmp_path: Path, text: str, robots: int) -> None:
     assert load_world(f).robots.count == robots
 
 
+def test_exponent_notation_is_a_number_as_in_ros_params_files(tmp_path: Path) -> None:
+    # ROS 2's params-file parser reads these as doubles; PyYAML's YAML 1.1 reads them as strings
+    f = tmp_path / "w.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    arena: {width: 5e0, height: 5.5E+0}\n    pucks: {radius: 19e-3}\n"
+                 "    robots: {max_speed: .15e0}\n")
+    cfg = load_world(f)
+    assert (cfg.arena.width, cfg.arena.height, cfg.pucks.radius, cfg.robots.max_speed) == (5.0, 5.5, 0.019, 0.15)
+    f.write_text("pucks: {radius: 1e400}\n")
+    with pytest.raises(ConfigError, match="pucks.radius: expected a finite number"):
+        load_world(f)
+    from nerd_herd_ros.params import safe_load
+
+    assert safe_load("[1e3, 12, 0x1F, 1e3a, 1_0e1, e3, '1e3']") == [1000.0, 12, 31, "1e3a", "1_0e1", "e3", "1e3"]
+    assert yaml.safe_load("1e3") == "1e3"  # PyYAML's own loader is left alone
+
+
+def test_experiment_set_reads_exponent_notation_as_a_number() -> None:
+    from nerd_herd_ros.commands.experiment import _option
+
+    assert _option("theta=5e-1") == ("theta", 0.5) and _option("pile=[2.6e0, 26E-1]") == ("pile", [2.6, 2.6])
+
+
 def test_bad_fleet_files_are_config_errors(tmp_path: Path) -> None:
     from nerd_herd_ros.fleet import load_fleet
 

@@ -19,8 +19,10 @@ def _option(text: str) -> tuple[str, object]:
         raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
     import yaml
 
+    from nerd_herd_ros.params import safe_load
+
     try:
-        return key.strip(), yaml.safe_load(value)
+        return key.strip(), safe_load(value)  # 1e-3 is a number, as in a ROS params file
     except (yaml.YAMLError, RecursionError) as exc:
         detail = (getattr(exc, "problem", None) or str(exc).splitlines()[0]) if isinstance(exc, yaml.YAMLError) \
             else "nested too deeply"
