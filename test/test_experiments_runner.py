@@ -171,3 +171,20 @@ def test_cli_reanalyse_of_damaged_results_exits_2(finished: Path, monkeypatch: p
     assert "cannot reanalyse" in err and "3 trial rows but config.json says 4" in err and "Traceback" not in err
     assert main(["experiment", "fake", "--reanalyse", "--out", str(finished / "nowhere")]) == 2
     assert "no results directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra", [["--trials", "3"], ["--robots", "2"], ["--duration", "5"], ["--seed", "0"],
+                                   ["--set", "value=2"]])
+def test_cli_reanalyse_refuses_protocol_flags_it_would_ignore(finished: Path, monkeypatch: pytest.MonkeyPatch,
+                                                              capsys: pytest.CaptureFixture[str],
+                                                              extra: list[str]) -> None:
+    from nerd_herd_ros.cli import main
+    from nerd_herd_ros.experiments import registry
+
+    monkeypatch.setattr(registry, "get", lambda name: FakeExperiment())
+    before = _snapshot(finished / "fake")
+    assert main(["experiment", "fake", "--reanalyse", "--out", str(finished), *extra]) == 2
+    err = capsys.readouterr().err
+    assert f"{extra[0]} would have no effect" in err and "Traceback" not in err
+    assert _snapshot(finished / "fake") == before
+    assert main(["experiment", "fake", "--reanalyse", "--out", str(finished), "--quiet"]) == 0

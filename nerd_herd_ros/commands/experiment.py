@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=int, default=None, help="trials per cell (default: the thesis's protocol)")
     p.add_argument("--robots", type=int, default=None, help="robots per trial (default: the protocol's)")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per trial")
-    p.add_argument("--seed", type=int, default=0, help="seed of the run's SeedSequence (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run's SeedSequence (default 0)")
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="worker processes (default 2; 1 runs in this process)")
     p.add_argument("--set", dest="options", type=_option, action="append", default=[], metavar="KEY=VALUE",
@@ -64,6 +64,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"{name}: {exp.title}\n    default: {pr.trials} trials per cell, {pr.robots} robots, "
                   f"{pr.duration:g} s" + (f"; options: {opts}" if opts else ""))
         return 0
+    if args.reanalyse:  # the analysis reads the protocol and seed of the run in OUT: these would be ignored
+        given = [flag for flag, value in (("--trials", args.trials), ("--robots", args.robots),
+                                          ("--duration", args.duration), ("--seed", args.seed),
+                                          ("--set", args.options or None)) if value is not None]
+        if given:
+            print(f"nerd_herd experiment: --reanalyse redoes the analysis of the run in {args.out} with that "
+                  f"run's protocol and seed; {', '.join(given)} would have no effect (rerun without --reanalyse "
+                  "to change them)", file=sys.stderr)
+            return 2
+    if args.seed is None:
+        args.seed = 0
     names = registry.names() if args.name == "all" else [args.name]
     try:
         experiments = [registry.get(n) for n in names]
