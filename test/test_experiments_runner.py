@@ -113,6 +113,30 @@ def test_run_many_writes_the_report_beside_the_directories(tmp_path: Path, capsy
     assert sorted(p.name for p in out.iterdir()) == ["REPORT.md", "fake"]
 
 
+class OtherFake(FakeExperiment):
+    name = "other"
+
+    def trial(self, config: dict[str, Any], seed: int) -> dict[str, Any]:
+        raise RuntimeError("boom")
+
+
+def test_run_many_stopped_midway_does_not_leave_an_older_report_as_current(
+        finished: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (finished / "REPORT.md").write_text("report of an earlier run\n")
+    with pytest.raises(RuntimeError, match="boom"):  # fake runs anew, other's trial fails
+        runner.run_many([FakeExperiment(), OtherFake()], out=finished, seed=9, jobs=1, progress=False, echo=False)
+    assert not (finished / "REPORT.md").exists()
+    assert (finished / "REPORT.md.stale").read_text() == "report of an earlier run\n"
+    assert "REPORT.md.stale" in capsys.readouterr().err
+    assert json.loads((finished / "fake" / "config.json").read_text())["seed"] == 9  # the new run of fake
+
+
+def test_run_many_failing_at_the_first_experiment_keeps_the_report(finished: Path) -> None:
+    with pytest.raises(RuntimeError, match="boom"):  # nothing replaced: the report still matches
+        runner.run_many([OtherFake()], out=finished, seed=9, jobs=1, progress=False, echo=False)
+    assert (finished / "REPORT.md").read_text() == "report\n" and not (finished / "REPORT.md.stale").exists()
+
+
 def _truncate(d: Path) -> None:
     text = (d / "trials.jsonl").read_text()
     (d / "trials.jsonl").write_text(text[: len(text.splitlines()[0]) + 10])

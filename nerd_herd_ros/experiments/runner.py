@@ -495,11 +495,21 @@ def run_many(experiments: Sequence[Experiment], out: str | Path = "results", rep
              **kwargs: Any) -> list[RunResult]:
     """Run each experiment in turn (same overrides) and, if ``report``, write ``out/REPORT.md``."""
     start = time.perf_counter()
-    results = []
-    for exp in experiments:
-        opts = kwargs.get("options") or {}
-        own = {k: v for k, v in opts.items() if k in exp.protocol.options}
-        results.append(run(exp, out=out, **{**kwargs, "options": own}))
+    results: list[RunResult] = []
+    try:
+        for exp in experiments:
+            opts = kwargs.get("options") or {}
+            own = {k: v for k, v in opts.items() if k in exp.protocol.options}
+            results.append(run(exp, out=out, **{**kwargs, "options": own}))
+    except BaseException:
+        old = Path(out) / "REPORT.md"
+        if report and results and old.is_file():  # an earlier run's report no longer matches the new directories
+            stale = old.with_name("REPORT.md.stale")
+            os.replace(old, stale)
+            print(f"nerd_herd experiment: {', '.join(r.name for r in results)} finished anew but the run stopped "
+                  f"before the report; the earlier REPORT.md no longer matches them and was moved to {stale}",
+                  file=sys.stderr)
+        raise
     total = time.perf_counter() - start
     if report:
         Path(out).mkdir(parents=True, exist_ok=True)
