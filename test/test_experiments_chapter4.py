@@ -302,3 +302,12 @@ def test_following_verdict_needs_a_test_it_could_run(tmp_path: Path) -> None:
     few = exp.analyse(_following_rows({2: [100.0, 110.0, 90.0], 3: [101.0, 95.0, 108.0]}),
                       exp.protocol.replaced(trials=3, duration=300.0), tmp_path)
     assert few.verdict == "reproduced" and "no significant difference" in few.section
+
+
+def test_one_trial_gives_no_confidence_interval(tmp_path: Path) -> None:
+    r = c4.ratio_ci([2.0], [1.0, 1.2])
+    assert r["ratio"] == pytest.approx(2.0 / 1.1) and math.isnan(r["ci_low"]) and math.isnan(r["ci_high"])
+    assert c4.ratio_ci([2.0, 2.2], [1.0, 1.2])["ci_low"] < c4.ratio_ci([2.0, 2.2], [1.0, 1.2])["ci_high"]
+    exp = registry.get("following")
+    one = exp.analyse(_following_rows({2: [100.0], 3: [101.0]}), exp.protocol.replaced(trials=1), tmp_path)
+    assert "95 % bootstrap CI –" in one.section and "1.01–1.01" not in one.section and "nan" not in one.section

@@ -31,7 +31,10 @@ def test_degenerate_samples() -> None:
     assert stats.summarize([]).n == 0
     assert math.isnan(stats.mean([]))
     one = stats.summarize([7.0])
-    assert one.mean == 7.0 and math.isnan(one.std) and (one.ci_low, one.ci_high) == (7.0, 7.0)
+    assert one.mean == 7.0 and math.isnan(one.std) and math.isnan(one.ci_low) and math.isnan(one.ci_high)
+    assert one.text() == "7.0 (n 1)" and all(math.isnan(v) for v in stats.ci95([7.0]))
+    ci = stats.summary_dict([7.0, math.nan])["ci95"]  # one finite value: no interval in summary.json either
+    assert len(ci) == 2 and all(math.isnan(v) for v in ci)
     assert stats.ci95([5.0, 5.0, 5.0]) == (5.0, 5.0)
 
 

@@ -238,11 +238,17 @@ def logrank(a: Sequence[float], a_censored: Sequence[bool], b: Sequence[float], 
 
 
 def ratio_ci(num: Sequence[float], den: Sequence[float], seed: int = 0, draws: int = 2000) -> dict[str, float]:
-    """Ratio of means ``mean(num) / mean(den)`` with a percentile-bootstrap 95 % CI (fixed seed)."""
+    """Ratio of means ``mean(num) / mean(den)`` with a percentile-bootstrap 95 % CI (fixed seed).
+
+    With fewer than two values on a side there is no interval (``nan``): resampling one value would
+    give a zero-width one.
+    """
     a = np.asarray([v for v in num if math.isfinite(v)], dtype=float)
     b = np.asarray([v for v in den if math.isfinite(v)], dtype=float)
     if a.size == 0 or b.size == 0 or b.mean() <= 0:
         return {"ratio": math.nan, "ci_low": math.nan, "ci_high": math.nan}
+    if a.size < 2 or b.size < 2:
+        return {"ratio": float(a.mean() / b.mean()), "ci_low": math.nan, "ci_high": math.nan}
     g = np.random.default_rng(seed)
     ra = a[g.integers(0, a.size, size=(draws, a.size))].mean(axis=1)
     rb = b[g.integers(0, b.size, size=(draws, b.size))].mean(axis=1)

@@ -238,13 +238,15 @@ class FollowingExperiment(Experiment):
             out += [
                 f"Three vs two robots: per-trial mean {w['mean_b']:.1f} vs {w['mean_a']:.1f} s "
                 f"({100 * tests['relative_difference']:+.0f} %, ratio {ratio['ratio']:.2f}, 95 % bootstrap CI "
-                f"{ratio['ci_low']:.2f}–{ratio['ci_high']:.2f}); Welch t-test on the trial means p "
+                f"{c4.fmt(ratio['ci_low'], '.2f')}–{c4.fmt(ratio['ci_high'], '.2f')}); Welch t-test on the trial "
+                f"means p "
                 f"{c4.fmt_p(w['p_value'])}, log-rank test on the censored pair durations p {c4.fmt_p(lr['p_value'])}"
                 f" — {_finding(w, lr)}. "
                 f"We call the means nearly identical when they differ by at most "
                 f"{100 * float(o['nearly_identical']):.0f} % of the two-robot mean: "
                 + ("they do." if close else "they do not.")
-                + f" The 95 % interval of the ratio is wide ({ratio['ci_low']:.2f}–{ratio['ci_high']:.2f}): with "
+                + f" The 95 % interval of the ratio is wide ({c4.fmt(ratio['ci_low'], '.2f')}–"
+                f"{c4.fmt(ratio['ci_high'], '.2f')}): with "
                 f"{len(trial_mean[2])} trials per size the data cannot exclude differences of that size either way. "
                 "By position in the queue of three: "
                 + ", ".join(f"pair {k + 1} (robot {k + 1} behind robot {k}) {stats.mean(v):.1f} s"

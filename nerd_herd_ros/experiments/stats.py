@@ -46,12 +46,12 @@ def std(values: Iterable[float]) -> float:
 def ci95(values: Iterable[float], confidence: float = 0.95) -> tuple[float, float]:
     """Confidence interval of the mean, ``mean ± t_{(1+c)/2, n-1} · s / √n`` (``nan`` for n < 2).
 
-    A sample with zero spread gives the degenerate interval ``(mean, mean)``.
+    A sample with zero spread gives the degenerate interval ``(mean, mean)``; a single value gives no
+    interval at all (not the zero-width ``(value, value)``, which would claim certainty).
     """
     a = _clean(values)
     if a.size < 2:
-        m = float(a.mean()) if a.size else math.nan
-        return (m, m) if a.size else (math.nan, math.nan)
+        return (math.nan, math.nan)
     m = float(a.mean())
     s = float(a.std(ddof=1))
     half = float(_st.t.ppf(0.5 + confidence / 2.0, a.size - 1)) * s / math.sqrt(a.size)
