@@ -764,3 +764,18 @@ def test_controller_carries_the_near_intruder_hysteresis_between_ticks() -> None
         ctl.step(observation(1, 0.1 * k, pose=[[1.0, 1.0, 0.0]], heard=[(0, 9, 1.0 + d, 1.0, 0)]))
         seen.append(bool(ctl.condition_values["near-intruder?"][0]))
     assert seen == [False, True, True, False]
+
+
+def test_drop_is_judged_where_the_release_was_commanded() -> None:
+    # The drop reflex opens the gripper on a tick the robot believes it is at home; the drop is seen one tick
+    # later (the puck is gone).  A noisy fix on that tick that moves the estimate out of the at-home area must
+    # not turn the reflex's drop at home into dropped-puck-away-from-home.
+    ctl = make_controller("learned", 1, rng=np.random.default_rng(0))
+    ctl.select(np.array([3]))  # resting: the robot does not move by itself
+    cmd = ctl.step(observation(1, 0.0, pose=[[0.85, 0.6, 0.0]], holding=[True]))
+    assert ctl.conditions[0, CONDITIONS.index("at-home?")]
+    assert ctl.active_behavior == ["drop_puck"] and not cmd.grip[0]
+    ctl.step(observation(1, 0.1, pose=[[1.0, 0.6, 0.0]], holding=[False]))
+    assert not ctl.conditions[0, CONDITIONS.index("at-home?")]  # the new fix puts it outside the at-home area
+    assert ctl.events[0, EVENTS.index("dropped-puck-at-home")]
+    assert not ctl.events[0, EVENTS.index("dropped-puck-away-from-home")]

@@ -79,6 +79,7 @@ class Controller:
         self._v = np.zeros(n)
         self._w = np.zeros(n)
         self._was_holding = np.zeros(n, dtype=bool)
+        self._was_at_home = np.zeros(n, dtype=bool)  # at-home? of the last tick, where its command dropped a puck
         self.active_index = np.full(n, -1, dtype=np.int64)
         self._conditions: np.ndarray | None = np.zeros((n, len(cond.CONDITIONS)), dtype=bool)
         self.condition_values: Mapping[str, np.ndarray] = {}
@@ -160,9 +161,11 @@ class Controller:
         st.moving = (np.abs(v) > 1e-6) | (np.abs(w) > 1e-6)
         tx, packets = st.broadcast()
         holding = st.holding
-        self.events = ev.detect(self._was_holding, holding, values["at-home?"], st.clock.woke_up,
-                                st.clock.fell_asleep)
+        at_home = values["at-home?"]
+        self.events = ev.detect(self._was_holding, holding, at_home, st.clock.woke_up, st.clock.fell_asleep,
+                                released_at_home=self._was_at_home)
         self._was_holding = holding.copy()
+        self._was_at_home = at_home.copy()
         self.output = out
         self.active_index = out.source.copy()
         self.condition_values = values
