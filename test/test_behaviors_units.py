@@ -576,6 +576,27 @@ def test_external_choice_for_the_learned_task() -> None:
         make_controller("home", 1, rng=np.random.default_rng(0)).select(np.zeros(1, dtype=int))
 
 
+@pytest.mark.parametrize(
+    ("x", "grasps"),
+    [
+        (0.1, False),  # the outer ring of home (inside the region, outside at-home?'s margin)
+        (0.25, False),
+        (0.6, False),  # at home proper
+        (1.3, True),  # just outside the home region [0, 1.2]^2
+        (3.0, True),
+    ],
+)
+def test_learned_task_never_grasps_a_puck_inside_the_home_region(x: float, grasps: bool) -> None:
+    p = build(BehaviorParams, {"position": {"gate": 0.0, "position_gain": 1.0}})
+    assert p.home.margin > 0.25  # the ring cases lie outside at-home?
+    ctl = make_controller("learned", 1, params=p, rng=np.random.default_rng(0))
+    ctl.select(np.array([3]))  # resting: only the reflexes act
+    cmd = ctl.step(observation(1, 0.0, pose=[[x, 0.6, 0.0]], beam=[[True, True]]))
+    assert ctl.conditions[0, CONDITIONS.index("at-home?")] == (x == 0.6)
+    assert bool(cmd.grip[0]) is grasps
+    assert ctl.active_behavior == (["pickup_puck"] if grasps else ["resting"])
+
+
 def test_learned_reflexes_grasp_away_and_drop_at_home_with_events() -> None:
     p = build(BehaviorParams, {"position": {"gate": 0.0, "position_gain": 1.0}})  # let the test teleport
     ctl = make_controller("learned", 2, params=p, rng=np.random.default_rng(0))

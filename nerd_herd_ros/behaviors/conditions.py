@@ -6,6 +6,7 @@ puck state, learned from the radio (section 5.1.2).
 
 ===================  ==========================================================
 at-home?             own position estimate inside the home region, ``home.margin`` in from its edges
+in-home-region?      own position estimate anywhere inside the home region (no margin)
 have-puck?           the gripper holds a puck
 crowded?             at least ``crowded_count`` known robots within ``crowded_radius``
 behind-kin?          a kin robot ahead (bearing within ±``behind_kin_angle``) within ``behind_kin_range``
@@ -46,13 +47,14 @@ CONDITIONS: tuple[str, ...] = (
     "obstacle-near?",
     "position-known?",
     "alone?",
+    "in-home-region?",
 )
 
 
-def at_home(xy: np.ndarray, known: np.ndarray, home: HomeParams) -> np.ndarray:
-    """``(n,)``: the estimate lies inside the home region shrunk by ``home.margin``."""
+def at_home(xy: np.ndarray, known: np.ndarray, home: HomeParams, margin: float | None = None) -> np.ndarray:
+    """``(n,)``: the estimate lies inside the home region shrunk by ``margin`` (default ``home.margin``)."""
     x0, y0, x1, y1 = home.region
-    m = home.margin
+    m = home.margin if margin is None else margin
     with np.errstate(invalid="ignore"):
         inside = (xy[:, 0] >= x0 + m) & (xy[:, 0] <= x1 - m) & (xy[:, 1] >= y0 + m) & (xy[:, 1] <= y1 - m)
     return known & inside
@@ -152,6 +154,7 @@ def evaluate(state: RobotState, params: BehaviorParams, near_before: np.ndarray 
     beam = sensors.beam
     values = {
         "at-home?": at_home(state.xy, known, params.home),
+        "in-home-region?": at_home(state.xy, known, params.home, margin=0.0),
         "have-puck?": holding,
         "sense-puck?": beam[:, BEAM_JAW] | (beam[:, BEAM_THROAT] & ~holding),
         "night-time?": state.night.copy(),
