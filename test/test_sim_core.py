@@ -87,14 +87,70 @@ def test_robot_pushes_a_puck() -> None:
 
 
 # -- sensors --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("gap", [0.05, 0.12, 0.2, 0.28])
+@pytest.mark.parametrize("gap", [0.0, 0.05, 0.12, 0.2, 0.28])
 def test_ir_reads_wall_at_known_distance(gap: float) -> None:
+    """Fork tips ``gap`` from the east wall's face read ``gap``; the face is the arena's boundary, x = 5."""
     sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 0}}, exact=True)
     tip = sim.geom.tip
     sim.place_robot(0, 5.0 - tip - gap, 2.5, 0.0)
+    assert sim.physics is not None
+    east = [s for s in sim.physics.space.static_body.shapes if s.bb.left > 2.5]
+    assert len(east) == 1 and east[0].bb.left == pytest.approx(5.0)  # the wall's face
+    # The tips are exactly gap from the wall's shape (no contact at gap 0, the shapes just meet).
+    assert east[0].point_query((5.0 - gap, 2.5)).distance == pytest.approx(gap, abs=1e-9)
     obs = sim.observe()
     assert obs.ir[0, IR_LEFT] == pytest.approx(gap, abs=1e-6)
     assert obs.ir[0, IR_RIGHT] == pytest.approx(gap, abs=1e-6)
+
+
+def _physical_ir(sim: Simulator, pose: np.ndarray) -> np.ndarray:
+    """Per forward IR, the nearest wall or obstacle shape of the pymunk space along its rays (inf: none)."""
+    assert sim.physics is not None
+    static = list(sim.physics.space.static_body.shapes)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    out = np.full(2, np.inf)
+    for k, (bx, by) in enumerate(sim.geom.ir_origins):
+        o = (pose[0] + c * bx - s * by, pose[1] + s * bx + c * by)
+        for a in sim.sensors.ray_angles:
+            far = (o[0] + 20.0 * math.cos(pose[2] + a), o[1] + 20.0 * math.sin(pose[2] + a))
+            for shape in static:
+                hit = shape.segment_query(o, far, 0.0)
+                if hit is not None:
+                    out[k] = min(out[k], 20.0 * hit.alpha)
+    return out
+
+
+def test_ir_measures_to_the_faces_the_robots_touch() -> None:
+    """Sensing and physics agree: each forward IR reads the distance along its rays to the nearest wall or
+    obstacle shape of the physics space (pymunk's own ray cast), so an IR reading 0 means touching."""
+    sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 0}, "sensors": {"ir_range": 5.0},
+                   "arena": {"obstacles": [2.0, 1.0, 2.4, 3.0, 0.5, 4.0, 1.5, 4.4]}}, exact=True)
+    assert sim.physics is not None
+    body = sim.physics.robots[0]
+    rng = np.random.default_rng(5)
+    checked = 0
+    while checked < 300:
+        pose = np.array([rng.uniform(0.0, 5.0), rng.uniform(0.0, 5.0), rng.uniform(-math.pi, math.pi)])
+        sim.place_robot(0, *pose)
+        if any(sim.physics.space.shape_query(shape) for shape in body.shapes):
+            continue  # the robot would overlap a wall or an obstacle
+        expect = _physical_ir(sim, pose)
+        got = sim.observe().ir[0]
+        expect = np.where(expect <= sim.hw.ir_range[0], expect, np.inf)
+        np.testing.assert_allclose(got, expect, atol=1e-6, err_msg=str(pose))
+        checked += 1
+
+
+def test_ir_of_a_robot_pushed_against_the_wall_reads_contact() -> None:
+    sim, _ = make({"robots": {"count": 1}, "pucks": {"count": 0}}, exact=True)
+    sim.place_robot(0, 4.5, 2.5, 0.0)
+    obs = drive(sim, 0.15, steps=60)  # 0.9 m: well into the east wall
+    tip_x = sim.ground_truth().poses[0, 0] + sim.geom.tip
+    # Stopped at the wall's face, the arena boundary (the contact solver lets a fork pushed at full speed
+    # sink about a centimetre and a half at 10 Hz).
+    assert 5.0 <= tip_x <= 5.0 + 0.02
+    assert obs.fork_tip.all()
+    assert np.all(obs.ir[0] <= 0.005)  # touching reads touching (it read 0.036 m when the IR saw the centre line)
 
 
 @pytest.mark.parametrize("gap", [0.31, 0.5, 1.5])
@@ -452,7 +508,10 @@ def test_contacts_do_not_let_robots_sink_into_walls_or_through_each_other(rate: 
         sim.step_dict({f"robot_{i}": {"v": 0.15} for i in range(3)})
         poses = sim.ground_truth().poses
         closest = min(closest, float(np.hypot(*(poses[1, :2] - poses[2, :2]))))
-        assert poses[0, 0] + sim.geom.tip <= 4.0 + 0.01  # the fork tips stay at the wall
+        # The fork tips stay at the wall's face, the arena boundary x = 4: pushed at full speed the contact solver
+        # lets them sink 1.5 cm at 10 Hz, 3 mm at 2 Hz (the same before the walls' faces moved to the boundary,
+        # when this bound was 1 cm beyond the walls' centre line, i.e. 6 cm beyond their faces).
+        assert poses[0, 0] + sim.geom.tip <= 4.0 + 0.02
     # pushing, they may turn and slide around each other, but a fork reaches at most into the other's jaw
     assert closest >= sim.geom.tip + sim.geom.front - 0.01
 

@@ -3,7 +3,7 @@
 The check is independent of the placement code: after ``reset`` every robot
 and puck shape of the built pymunk space is queried with ``space.shape_query``
 against everything else (walls, obstacles, robots, pucks), so each shape is
-taken with its true geometry (a wall segment's radius, a robot's chassis and
+taken with its true geometry (a wall segment with its radius, a robot's chassis and
 fork prongs, a puck's disc).
 """
 
@@ -62,7 +62,7 @@ CASES = [
     ("region", {"robots": {"count": 12, "start_region": [2.0, 2.0, 5.0, 5.0]}}, 60),
     ("packed", {"robots": {"count": 5}}, 30),
     ("packed", {"robots": {"count": 20}}, 30),
-    ("packed", {"robots": {"count": 9, "start_region": [0.0, 0.0, 1.25, 1.25]}}, 30),  # 2.5 cm from two walls
+    ("packed", {"robots": {"count": 9, "start_region": [0.0, 0.0, 1.15, 1.15]}}, 30),  # 2.5 cm from two walls
 ]
 
 
@@ -81,8 +81,8 @@ def test_nothing_overlaps_at_the_start(start: str, data: dict, seeds: int) -> No
 
 
 @pytest.mark.parametrize("start", ["random", "home", "region", "packed"])
-def test_robots_clear_the_walls_by_their_thickness(start: str) -> None:
-    """Every vertex of every robot shape lies inside the walls' inner faces (the walls' segments' radius)."""
+def test_robots_start_inside_the_walls_faces(start: str) -> None:
+    """The walls' inner faces are the arena's boundary, and every vertex of every robot shape lies inside them."""
     region = {"region": [0.0, 0.0, 1.5, 1.5], "packed": [0.0, 0.0, 1.1, 1.1]}.get(start, [])
     sim = Simulator(build(SimConfig, {"robots": {"count": 4, "start": start, "start_region": region}}))
     w, h = sim.cfg.arena.width, sim.cfg.arena.height
@@ -91,12 +91,18 @@ def test_robots_clear_the_walls_by_their_thickness(start: str) -> None:
         assert sim.physics is not None
         walls = [s for s in sim.physics.space.static_body.shapes if isinstance(s, pymunk.Segment)]
         assert len(walls) == 4
-        t = walls[0].radius  # the walls' segments lie on the arena's boundary lines
+        west = [s for s in walls if s.a.x == s.b.x and s.a.x < w / 2]
+        east = [s for s in walls if s.a.x == s.b.x and s.a.x > w / 2]
+        south = [s for s in walls if s.a.y == s.b.y and s.a.y < h / 2]
+        north = [s for s in walls if s.a.y == s.b.y and s.a.y > h / 2]
+        faces = (west[0].a.x + west[0].radius, east[0].a.x - east[0].radius,
+                 south[0].a.y + south[0].radius, north[0].a.y - north[0].radius)
+        assert faces == pytest.approx((0.0, w, 0.0, h))
         for body in sim.physics.robots:
             for shape in body.shapes:
                 for v in shape.get_vertices():
                     x, y = body.local_to_world(v)
-                    assert t <= x <= w - t and t <= y <= h - t, (seed, x, y)
+                    assert 0.0 <= x <= w and 0.0 <= y <= h, (seed, x, y)
 
 
 @pytest.mark.parametrize("data", [{}, {"robots": {"length": 0.5, "width": 0.2, "fork_length": 0.1}},
@@ -149,10 +155,10 @@ def test_packed_spacing_below_the_footprint_is_an_error(spacing: float, ok: bool
 @pytest.mark.parametrize(
     ("data", "field"),
     [
-        # 0.41 m wide, of which the wall leaves 0.36 m: less than a footprint (0.3606 m)
-        ({"robots": {"count": 3, "start": "region", "start_region": [0.0, 0.0, 0.41, 4.0]}}, "robots.count"),
+        # 0.36 m wide, against the west wall: less than a footprint (0.3606 m)
+        ({"robots": {"count": 3, "start": "region", "start_region": [0.0, 0.0, 0.36, 4.0]}}, "robots.count"),
         ({"robots": {"count": 16, "start": "packed", "start_region": [0.0, 0.0, 1.0, 1.0]}}, "robots.count"),
-        ({"pucks": {"count": 10, "pile": [0.1, 0.1, 0.1]}}, "pucks.count"),  # the pile half under the walls
+        ({"pucks": {"count": 20, "pile": [0.1, 0.1, 0.1]}}, "pucks.count"),  # a pile in a corner, too small
     ],
 )
 def test_starts_the_walls_leave_no_room_for_fail_naming_the_field(data: dict, field: str) -> None:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Radius (m) of the arena walls: segments on the arena's boundary lines, so each reaches this far inside.
+#: Radius (m) of the arena walls' segments.  The arena's stated size is its free interior: each segment's
+#: centre line lies this far outside the boundary, so its face is exactly on the boundary, where the
+#: sensors (the forward IRs' exit box ``[0, width] x [0, height]``) and the start placement see it.
 WALL_RADIUS = 0.05
 
 

@@ -49,7 +49,7 @@ def ir_rays(x, y, c, s, b0, b1, ca, sa, width, height, z, dist):  # noqa: ANN001
 
     Channel ``k`` is a ray from the body-frame point ``(b0[k], b1[k])`` at the
     angle with cosine ``ca[k]`` and sine ``sa[k]``; the arena is the walled box
-    ``[0, width] x [0, height]``.
+    ``[0, width] x [0, height]`` (the walls' faces, see ``geometry.WALL_RADIUS``).
     """
     h = b0.shape[0]
     n = x.shape[0]

@@ -104,7 +104,11 @@ class Physics:
         a = self.cfg.arena
         static = self.space.static_body
         w, h = a.width, a.height
-        segments = [((0, 0), (w, 0)), ((w, 0), (w, h)), ((w, h), (0, h)), ((0, h), (0, 0))]
+        # Centre lines WALL_RADIUS outside the arena: the walls' faces are the boundary [0, w] x [0, h].
+        r = WALL_RADIUS
+        lo_x, lo_y, hi_x, hi_y = -r, -r, w + r, h + r
+        segments = [((lo_x, lo_y), (hi_x, lo_y)), ((hi_x, lo_y), (hi_x, hi_y)), ((hi_x, hi_y), (lo_x, hi_y)),
+                    ((lo_x, hi_y), (lo_x, lo_y))]
         for p0, p1 in segments:
             s = pymunk.Segment(static, p0, p1, WALL_RADIUS)
             s.friction = 0.6

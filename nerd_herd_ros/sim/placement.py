@@ -2,9 +2,10 @@
 
 Every shape is placed with its true extent: a robot as the circle that
 contains its chassis and fork (:attr:`BodyGeometry.footprint`, centred ahead of
-the body origin), a puck as its disc, and the arena walls as the
-:data:`~nerd_herd_ros.sim.geometry.WALL_RADIUS` they reach inside the arena, so
-nothing starts touching a wall, an obstacle or another body.
+the body origin), a puck as its disc, and the arena walls as their faces, which
+lie on the arena's boundary (the walls' segments are
+:data:`~nerd_herd_ros.sim.geometry.WALL_RADIUS` outside it), so nothing starts
+touching a wall, an obstacle or another body.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.sim.body import BodyGeometry
 from nerd_herd_ros.sim.config import SimConfig
-from nerd_herd_ros.sim.geometry import WALL_RADIUS, boxes_array
+from nerd_herd_ros.sim.geometry import boxes_array
 
 #: Clearance (m) kept between a puck and anything else at the start.
 PUCK_CLEARANCE = 0.002
@@ -55,10 +56,9 @@ def _disc_clear_of_boxes(x: float, y: float, r: float, boxes: np.ndarray) -> boo
 
 
 def _inside_walls(cfg: SimConfig, region: Rect) -> Rect:
-    """``region`` cut to the part of the arena the walls leave free."""
+    """``region`` cut to the part of the arena the walls leave free: the walls' faces are its boundary."""
     x0, y0, x1, y1 = region
-    return (max(x0, WALL_RADIUS), max(y0, WALL_RADIUS),
-            min(x1, cfg.arena.width - WALL_RADIUS), min(y1, cfg.arena.height - WALL_RADIUS))
+    return (max(x0, 0.0), max(y0, 0.0), min(x1, cfg.arena.width), min(y1, cfg.arena.height))
 
 
 def _sample(
