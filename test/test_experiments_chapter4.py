@@ -19,7 +19,8 @@ import pytest
 
 from nerd_herd_ros.experiments import chapter4_common as c4
 from nerd_herd_ros.experiments import registry, run
-from nerd_herd_ros.experiments.dispersion import OuterLayerFirst, packed_poses
+from nerd_herd_ros.experiments.dispersion import DEFAULT_OPTIONS as DISPERSION_OPTIONS
+from nerd_herd_ros.experiments.dispersion import OuterLayerFirst, packed_poses, start_world
 from nerd_herd_ros.experiments.following import following_now, queue_poses
 from nerd_herd_ros.experiments.homing import entry_distance
 
@@ -113,7 +114,9 @@ def test_dispersion_outputs(runs: dict) -> None:
         if x["dispersed"] == "true":
             assert 0.0 <= t <= 30.0 and float(x["final_min_distance"]) > 0.75
         if x["start"] == "packed":
-            assert float(x["initial_min_distance"]) == pytest.approx(0.36, abs=1e-6)
+            # the footprint centres sit on the 0.37 m lattice, the chassis centres 0.04 m behind them (random
+            # headings), so the closest chassis centres are within 2 x 0.04 m of one pitch
+            assert 0.37 - 0.08 - 1e-9 <= float(x["initial_min_distance"]) <= 0.37 + 0.08 + 1e-9
     h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
     for key in ("moves_per_agent", "homogeneous_vs_hierarchical", "random_vs_packed", "algorithms",
                 "total_knowledge", "constant_factor", "claims"):
@@ -188,6 +191,35 @@ def test_hex_cluster_is_packed(n: int) -> None:
     assert np.allclose(xy.mean(axis=0), 0.0)
     # every robot touches at least two others (no stragglers)
     assert ((d < 0.36 + 1e-6).sum(axis=1) >= 2).all()
+
+
+@pytest.mark.parametrize("n", DISPERSION_OPTIONS["sizes"])
+def test_dispersion_packed_start_has_no_overlapping_robots(n: int) -> None:
+    """The packed configurations put the robots' footprints on the lattice: nothing touches at t = 0.
+
+    Checked on the trial's own pymunk space with ``shape_query`` (every chassis and prong shape against
+    everything else), as the simulator's placement is in ``test_sim_placement``.
+    """
+    from test_sim_placement import overlaps
+
+    config = {**DISPERSION_OPTIONS, "robots": n, "start": "packed"}
+    bad = {}
+    for seed in range(20):
+        sim, _ = start_world(config, seed)
+        if found := overlaps(sim):
+            bad[seed] = found
+    assert not bad, f"{sum(map(len, bad.values()))} overlapping pairs in {len(bad)} of 20 seeds: {bad}"
+    # still the tight packing of section 4.5.3: footprint centres one pitch apart, about a centimetre apart
+    dx, r = sim.geom.footprint
+    poses = sim.ground_truth().poses
+    centres = poses[:, :2] + dx * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+    assert c4.distances(centres).min() == pytest.approx(config["spacing"])
+    assert 2 * r <= config["spacing"] < 2 * r + 0.015
+
+
+def test_packed_poses_below_the_footprint_is_an_error() -> None:
+    with pytest.raises(ValueError, match=r"^spacing: 0\.36 m is less than the 0\.3606 m"):
+        packed_poses(5, 5.0, 0.36, np.random.default_rng(0), (0.04, math.hypot(0.15, 0.1)))
 
 
 def test_state_predicates() -> None:
@@ -269,9 +301,13 @@ def test_total_knowledge_planner_disperses_a_packed_group() -> None:
     n = 5
     sim = Simulator(c4.world(5.0, n))
     sim.reset(0)
-    c4.place(sim, packed_poses(n, 5.0, 0.36, np.random.default_rng(0)))
-    planner = OuterLayerFirst(sim.ground_truth().poses, 0.75, 0.1, 0.36)
-    assert planner.scale == pytest.approx(0.85 / 0.36)
+    c4.place(sim, packed_poses(n, 5.0, 0.37, np.random.default_rng(0), sim.geom.footprint))
+    poses = sim.ground_truth().poses
+    planner = OuterLayerFirst(poses, 0.75, 0.1, 0.37, footprint_dx=sim.geom.footprint[0])
+    assert planner.scale == pytest.approx(0.85 / c4.distances(poses).min())
+    # the layers are the lattice's rings (footprint centres), whatever the headings
+    lattice = c4.hex_cluster(n, 0.37)
+    assert planner.layer.tolist() == np.rint(np.hypot(lattice[:, 0], lattice[:, 1]) / 0.37).astype(int).tolist()
     for _ in range(400):
         cmd = Command.zeros(n, PACKET_LEN)
         cmd.v, cmd.w = planner.command(sim.ground_truth().poses, sim.dt)

@@ -10,7 +10,11 @@ Set-up
     random start, anywhere free in the arena) and *packed*: the maximally
     packed configurations of Figure 4-20, built by :func:`hex_cluster` (the
     ``n`` points of a hexagonal lattice of pitch ``spacing`` nearest a centre,
-    at the arena centre, random headings).  The thesis's Figure 4-19 packed
+    at the arena centre, random headings).  The lattice points are the centres
+    of the robots' footprints (``BodyGeometry.footprint``, the smallest circle
+    containing chassis and fork, half the fork length ahead of the chassis
+    centre), so a pitch of at least the footprint's diameter (0.3606 m) packs
+    the robots as tightly as any headings allow without overlap.  The thesis's Figure 4-19 packed
     start ("all of the agents start out in one half of the available space")
     and Figure 4-20's maximally packed states are both covered by this one,
     harder, configuration; the same configurations serve Figure 4-21.
@@ -59,7 +63,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "arena": 5.0,  # square arena side, m
     "delta": 0.75,  # δ_disperse, m (the behavior default; also the termination threshold)
     "sizes": [3, 5, 10, 15, 20],  # group sizes (capped by --robots)
-    "spacing": 0.36,  # pitch of the packed configurations, m (two robot reaches: rotating in place is free)
+    "spacing": 0.37,  # pitch of the packed configurations' footprint centres, m (>= the footprint diameter)
     "variants": True,  # also run the two-nearest and potential-field algorithms (homogeneous)
     "optimal": True,  # also run the total-knowledge outer-layer-first planner on the packed starts
     "margin": 0.1,  # the planner's targets are delta + margin apart, m
@@ -75,7 +79,9 @@ class OuterLayerFirst:
 
     ``poses`` ``(n, 3)`` is the packed start.  Targets: the configuration
     scaled about its centroid by ``k = (delta + margin) / d_min``.  Layers:
-    ``round(r / spacing)`` of each robot's distance ``r`` from the centroid;
+    ``round(r / spacing)`` of each robot's distance ``r`` from the centroid,
+    measured between the footprint centres (``footprint_dx`` ahead of the
+    chassis centres: the lattice points of a packed start);
     the outermost moves first, a layer starts when every robot of the layers
     outside it is within ``tol`` of its target (or has made no progress for
     ``patience`` s).  Each moving robot turns toward its target and drives
@@ -83,15 +89,18 @@ class OuterLayerFirst:
     """
 
     def __init__(self, poses: np.ndarray, delta: float, margin: float, spacing: float, speed: float = 0.12,
-                 max_turn: float = 1.2, tol: float = 0.03, patience: float = 5.0) -> None:
-        xy = np.asarray(poses, dtype=float)[:, :2]
+                 max_turn: float = 1.2, tol: float = 0.03, patience: float = 5.0, footprint_dx: float = 0.0) -> None:
+        poses = np.asarray(poses, dtype=float)
+        xy = poses[:, :2]
         self.n = xy.shape[0]
         centre = xy.mean(axis=0)
         rel = xy - centre
         dmin = float(c4.distances(xy).min()) if self.n > 1 else 1.0
         self.scale = max(1.0, (delta + margin) / max(dmin, 1e-6))
         self.target = centre + self.scale * rel
-        r = np.hypot(rel[:, 0], rel[:, 1])
+        fp = xy + footprint_dx * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+        fp_rel = fp - fp.mean(axis=0) if self.n else fp
+        r = np.hypot(fp_rel[:, 0], fp_rel[:, 1])
         self.layer = np.rint(r / max(spacing, 1e-6)).astype(int)
         self.layers = sorted(set(self.layer.tolist()), reverse=True)
         self.current = 0  # index into self.layers of the innermost layer allowed to move
@@ -122,10 +131,41 @@ class OuterLayerFirst:
         return np.where(go, v, 0.0), np.where(go, w, 0.0)
 
 
-def packed_poses(n: int, arena: float, spacing: float, rng: np.random.Generator) -> np.ndarray:
-    """Figure 4-20's maximally packed configuration of ``n`` robots at the arena centre, random headings."""
-    xy = c4.hex_cluster(n, spacing) + arena / 2.0
-    return np.column_stack([xy, rng.uniform(-math.pi, math.pi, size=n)])
+def packed_poses(n: int, arena: float, spacing: float, rng: np.random.Generator,
+                 footprint: tuple[float, float]) -> np.ndarray:
+    """Figure 4-20's maximally packed configuration of ``n`` robots at the arena centre, random headings.
+
+    ``footprint`` is ``BodyGeometry.footprint`` (x offset ahead of the chassis centre, radius): the
+    footprint centres are the lattice points, so no two robots overlap whatever their headings; the poses
+    returned are those of the chassis centres.
+    """
+    dx, r = footprint
+    if spacing < 2.0 * r:
+        raise ValueError(f"spacing: {spacing:g} m is less than the {2 * r:.4f} m a robot needs (the diameter of "
+                         "the circle containing its body and fork); robots would overlap at the start")
+    centres = c4.hex_cluster(n, spacing) + arena / 2.0
+    heading = rng.uniform(-math.pi, math.pi, size=n)
+    xy = centres - dx * np.column_stack([np.cos(heading), np.sin(heading)])
+    return np.column_stack([xy, heading])
+
+
+def start_world(config: dict[str, Any], seed: int) -> tuple[Any, Any]:
+    """A trial's simulator, reset with ``seed`` and its robots at the ``start`` of ``config``, and the observation.
+
+    ``random``: the simulator's own random placement; ``packed``: :func:`packed_poses` at ``spacing``.
+    """
+    from nerd_herd_ros.sim.simulator import Simulator
+
+    n = int(config["robots"])
+    arena = float(config["arena"])
+    start = str(config["start"])
+    if start not in ("random", "packed"):
+        raise ValueError(f"start: expected random or packed, got {start!r}")
+    sim = Simulator(c4.world(arena, n, "random"))
+    obs = sim.reset(seed)
+    if start == "packed":
+        obs = c4.place(sim, packed_poses(n, arena, float(config["spacing"]), c4.own_rng(seed, 1), sim.geom.footprint))
+    return sim, obs
 
 
 class DispersionExperiment(Experiment):
@@ -165,20 +205,13 @@ class DispersionExperiment(Experiment):
         from nerd_herd_ros.behaviors.controller import make_controller
         from nerd_herd_ros.contract import Command
         from nerd_herd_ros.radio import PACKET_LEN
-        from nerd_herd_ros.sim.simulator import Simulator
 
         n = int(config["robots"])
-        arena = float(config["arena"])
         delta = float(config["delta"])
-        start = str(config["start"])
         algo = str(config["algorithm"])
-        if start not in ("random", "packed"):
-            raise ValueError(f"start: expected random or packed, got {start!r}")
-        cfg = c4.world(arena, n, "random")
-        sim = Simulator(cfg)
-        obs = sim.reset(seed)
-        if start == "packed":
-            obs = c4.place(sim, packed_poses(n, arena, float(config["spacing"]), c4.own_rng(seed, 1)))
+        sim, obs = start_world(config, seed)
+        cfg = sim.cfg
+        footprint = sim.geom.footprint
         gt0 = sim.ground_truth()
         ticks = int(round(float(config["duration"]) / sim.dt))
 
@@ -186,7 +219,8 @@ class DispersionExperiment(Experiment):
             return c4.dispersed(gt.poses, delta)
 
         if algo == "optimal":
-            planner = OuterLayerFirst(gt0.poses, delta, float(config["margin"]), float(config["spacing"]))
+            planner = OuterLayerFirst(gt0.poses, delta, float(config["margin"]), float(config["spacing"]),
+                                      footprint_dx=footprint[0])
 
             class _Planner:  # the centralized "controller": reads the true poses, not observations
                 def step(self, _obs: Any) -> Any:
@@ -459,8 +493,9 @@ def _section(o: dict[str, Any], sizes: list[int], rows: list[dict[str, Any]], hh
         f"Set-up: a {o['arena']:g} m × {o['arena']:g} m walled arena, no pucks, the `disperse` task (IR/contact "
         f"avoidance overrides dispersion on radio positions) with δ_disperse = {o['delta']:g} m, group sizes "
         f"{', '.join(map(str, sizes))}. Random start: the simulator's random placement. Packed start: the "
-        f"maximally packed hexagonal configurations of Figure 4-20 (pitch {o['spacing']:g} m, at the arena centre, "
-        f"random headings; ![packed]({FIGDIR}figure_4_20.png)). A trial ends when every pair is truly farther "
+        f"maximally packed hexagonal configurations of Figure 4-20 (the robots' footprint circles, which contain "
+        f"body and fork, at pitch {o['spacing']:g} m, at the arena centre, random headings; "
+        f"![packed]({FIGDIR}figure_4_20.png)). A trial ends when every pair is truly farther "
         f"apart than δ_disperse (checked every 0.1 s) or at {protocol.duration:g} s.",
         "",
         c4.MOVES_DOC,
@@ -570,4 +605,4 @@ def _section(o: dict[str, Any], sizes: list[int], rows: list[dict[str, Any]], hh
     return "\n".join(out)
 
 
-__all__ = ["DEFAULT_OPTIONS", "DispersionExperiment", "OuterLayerFirst", "packed_poses"]
+__all__ = ["DEFAULT_OPTIONS", "DispersionExperiment", "OuterLayerFirst", "packed_poses", "start_world"]
