@@ -19,15 +19,17 @@ BAD_OVERRIDES = [
     (["--set", "sizes=3"], "option sizes: expected a list"),
     (["--set", "sizes=[2.5]"], r"option sizes\[0\]: expected an integer"),
     (["--set", "sizes=[]"], r"options sizes=\[\]\): no group size"),
-    (["--set", "sizes=[-1]"], r"options sizes=\[-1\]\): no group size"),
+    (["--set", "sizes=[-1]"], r"dispersion: option sizes\[0\]: -1 is outside the allowed range \(>= 1\)"),
     (["--duration", "inf"], "duration must be finite positive"),
     (["--duration", "nan"], "duration must be finite positive"),
     (["--duration", "0"], "duration must be finite positive"),
     (["--seed", "-1"], "seed must be a non-negative integer"),
-    # options checked by the experiment's cells (before any trial), not only inside a trial or its analysis
-    (["foraging", "--set", "sample=0"], "option sample: expected seconds > 0, got 0.0"),
-    (["foraging", "--set", "sample=-30"], "option sample: expected seconds > 0, got -30.0"),
-    (["learning", "--set", "start=sideways"], "option start: expected home, random or either, got 'sideways'"),
+    # options outside the experiment's declared ranges (before any trial), not only inside a trial or its analysis
+    # (every option of every experiment: test_experiments_option_ranges.py)
+    (["foraging", "--set", "sample=0"], r"foraging: option sample: 0.0 is outside the allowed range \(> 0 s\)"),
+    (["foraging", "--set", "sample=-30"], r"option sample: -30.0 is outside the allowed range \(> 0 s\)"),
+    (["learning", "--set", "start=sideways"],
+     r"learning: option start: 'sideways' is not allowed \(allowed: one of home, random, either\)"),
 ]
 
 

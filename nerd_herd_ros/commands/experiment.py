@@ -44,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=positive_int, default=None,
                    help="worker processes (default 2; 1 runs in this process)")
     p.add_argument("--set", dest="options", type=_option, action="append", default=[], metavar="KEY=VALUE",
-                   help="experiment-specific option, e.g. --set arena=4.5 (repeatable; 'list' shows them)")
+                   help="experiment-specific option, e.g. --set arena=4.5 (repeatable; 'list' shows them with "
+                   "their allowed values; a value outside them is refused, exit 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--reanalyse", action="store_true",
                    help="rerun only the analysis of the results already in OUT (figures, section, summary)")
@@ -57,12 +58,16 @@ def run(args: argparse.Namespace) -> int:
     from nerd_herd_ros.experiments import registry, runner
 
     if args.name == "list":
+        from nerd_herd_ros.experiments.base import describe_range
+
         for name in registry.names():
             exp = registry.get(name)
             pr = exp.protocol
-            opts = ", ".join(f"{k}={v}" for k, v in pr.options.items())
             print(f"{name}: {exp.title}\n    default: {pr.trials} trials per cell, {pr.robots} robots, "
-                  f"{pr.duration:g} s" + (f"; options: {opts}" if opts else ""))
+                  f"{pr.duration:g} s" + ("; options (--set KEY=VALUE, allowed values):" if pr.options else ""))
+            for key, value in pr.options.items():
+                spec = exp.option_ranges.get(key)
+                print(f"      {key}={value}" + (f"  ({describe_range(spec, value)})" if spec is not None else ""))
         return 0
     if args.reanalyse:  # the analysis reads the protocol and seed of the run in OUT: these would be ignored
         given = [flag for flag, value in (("--trials", args.trials), ("--robots", args.robots),

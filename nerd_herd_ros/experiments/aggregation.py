@@ -45,7 +45,20 @@ import numpy as np
 
 from . import chapter4_common as c4
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    one_of,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "arena": 5.0,  # square arena side, m
@@ -53,6 +66,15 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "sizes": [3, 5, 10, 15, 20],  # group sizes (capped by --robots)
     "algorithm": "centroid",  # centroid, two_nearest or potential
     "stop_when": "centroid",  # the behavior's stopping rule: centroid, nearest (Algorithm 4.7) or never
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "arena": ARENA_SIDE,
+    "delta": positive("m"),
+    "sizes": at_least(1),
+    "algorithm": one_of("centroid", "two_nearest", "potential"),  # AggregateParams.variant
+    "stop_when": one_of("centroid", "nearest", "never"),  # AggregateParams.stop_when
 }
 
 TERMINATIONS = ("few", "single")
@@ -71,6 +93,7 @@ class AggregationExperiment(Experiment):
         "trial-to-trial standard deviation and was not statistically significant."
     )
     protocol = Protocol(trials=20, robots=20, duration=240.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         sizes = c4.sizes_up_to(protocol.options["sizes"], protocol.robots)
@@ -288,4 +311,4 @@ class AggregationExperiment(Experiment):
                         figures=["figure_4_18.png", "aggregation_time.png"], printed="\n".join(lines))
 
 
-__all__ = ["AggregationExperiment", "DEFAULT_OPTIONS"]
+__all__ = ["AggregationExperiment", "DEFAULT_OPTIONS", "OPTION_RANGES"]

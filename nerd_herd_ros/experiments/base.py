@@ -8,6 +8,10 @@ An experiment is a class with
 * ``protocol`` -- the default :class:`Protocol` (trials per cell, robots,
   sim-seconds per trial, experiment-specific ``options`` that ``--set
   key=value`` may override), following the thesis;
+* ``option_ranges`` -- the allowed values of every option (a :class:`Range`
+  each, or for a mapping option one per key), declared next to the defaults;
+  the runner refuses a value outside them before any trial runs
+  (:func:`check_ranges`), and ``nerd_herd experiment list`` shows them;
 * :meth:`Experiment.cells` -- the conditions compared (one ``dict`` each, e.g.
   ``{"strategy": "progress"}``); every cell runs ``protocol.trials`` trials
   unless it says ``"trials": k`` itself;
@@ -123,6 +127,133 @@ def _finite(path: str, value: Any) -> Any:
     return value
 
 
+@dataclass(frozen=True)
+class Range:
+    """The allowed values of an experiment option: a number's interval, a string's choices.
+
+    For a list option it applies to every item (and ``length``, if given, is the
+    item count); for a mapping option to every value.  ``note`` alone (no bounds,
+    no choices) checks nothing: the option is validated elsewhere (a nested
+    config built at trial start, a bool already checked for its type).
+    """
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False  #: ``low`` itself is excluded (``> low``)
+    high_open: bool = False  #: ``high`` itself is excluded (``< high``)
+    choices: tuple[str, ...] = ()
+    length: int | None = None  #: a list option: exactly this many items
+    unit: str = ""  #: shown after the bounds (``"m"``, ``"s"``)
+    note: str = ""  #: shown instead of the bounds when there are none
+
+    def __str__(self) -> str:
+        if self.choices:
+            text = "one of " + ", ".join(self.choices)
+        elif self.low is not None and self.high is not None:
+            text = f"in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
+        elif self.low is not None:
+            text = f"{'>' if self.low_open else '>='} {self.low:g}"
+        elif self.high is not None:
+            text = f"{'<' if self.high_open else '<='} {self.high:g}"
+        else:
+            return self.note or "any"
+        if self.unit:
+            text += f" {self.unit}"
+        if self.length is not None:
+            text = f"{self.length} items, each {text}"
+        return text
+
+    def check(self, path: str, value: Any) -> None:
+        """Raise ValueError naming ``path``, ``value`` and this range if ``value`` (or an item of it) is outside."""
+        if isinstance(value, (list, tuple)):
+            if self.length is not None and len(value) != self.length:
+                n = len(value)
+                raise ValueError(f"{path}: {list(value)!r} has {n} item{'' if n == 1 else 's'} (allowed: {self})")
+            each = dataclasses.replace(self, length=None)
+            for k, item in enumerate(value):
+                each.check(f"{path}[{k}]", item)
+            return
+        if isinstance(value, Mapping):
+            for k, item in value.items():
+                self.check(f"{path}.{k}", item)
+            return
+        if self.choices:
+            if value not in self.choices:
+                raise ValueError(f"{path}: {value!r} is not allowed (allowed: {self})")
+            return
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return  # not a number: its type was checked against the default's (checked_option)
+        low, high = self.low, self.high
+        if ((low is not None and (value <= low if self.low_open else value < low))
+                or (high is not None and (value >= high if self.high_open else value > high))):
+            raise ValueError(f"{path}: {value!r} is outside the allowed range ({self})")
+
+
+#: What an experiment declares per option: one :class:`Range`, or for a mapping option one per key.
+OptionRange = Range | Mapping[str, Range]
+
+
+def positive(unit: str = "") -> Range:
+    """``> 0`` (lengths, durations, rates)."""
+    return Range(low=0.0, low_open=True, unit=unit)
+
+
+def at_least(low: float, unit: str = "") -> Range:
+    """``>= low`` (counts: 1, or 0 where none makes sense)."""
+    return Range(low=low, unit=unit)
+
+
+def between(low: float, high: float, unit: str = "") -> Range:
+    """``[low, high]`` (probabilities: ``between(0, 1)``)."""
+    return Range(low=low, high=high, unit=unit)
+
+
+def one_of(*choices: str) -> Range:
+    """A string option's choices."""
+    return Range(choices=tuple(choices))
+
+
+def unchecked(note: str) -> Range:
+    """No range here; ``note`` says where the option is validated."""
+    return Range(note=note)
+
+
+#: The side of a square arena (or a rectangle's width / height): the simulator's ArenaConfig limits.
+ARENA_SIDE = between(1.0, 500.0, "m")
+
+
+def check_ranges(options: Mapping[str, Any], ranges: Mapping[str, OptionRange]) -> None:
+    """Every option of ``options`` within its declared range (ValueError naming ``option KEY`` otherwise).
+
+    Options without a declared range are not checked here (every registered experiment declares
+    one for each of its options; a test holds them to it).
+    """
+    for key, value in options.items():
+        spec = ranges.get(key)
+        if spec is None:
+            continue
+        if isinstance(spec, Range):
+            spec.check(f"option {key}", value)
+            continue
+        for sub, item in value.items():
+            if sub not in spec:
+                raise ValueError(f"option {key}.{sub}: unknown key (known: {', '.join(spec)})")
+            spec[sub].check(f"option {key}.{sub}", item)
+
+
+def describe_range(spec: OptionRange, default: Any = None) -> str:
+    """One option's allowed values as text (``> 0 m``; a list option ``each >= 1``; a mapping option
+    ``{key: range, ...}``)."""
+    if not isinstance(spec, Range):
+        return "{" + ", ".join(f"{k}: {describe_range(v, default.get(k) if isinstance(default, Mapping) else None)}"
+                               for k, v in spec.items()) + "}"
+    text = str(spec)
+    if isinstance(default, (list, tuple)) and spec.length is None and (spec.choices or spec.low is not None
+                                                                         or spec.high is not None):
+        text = f"each {text}"
+    return text
+
+
 @dataclass
 class Analysis:
     """What :meth:`Experiment.analyse` returns."""
@@ -142,6 +273,8 @@ class Experiment:
     title: str = ""
     claim: str = ""
     protocol: Protocol = Protocol(trials=20, robots=4, duration=900.0)
+    #: The allowed values of every option of ``protocol`` (see :func:`check_ranges`).
+    option_ranges: Mapping[str, OptionRange] = {}
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         """The compared conditions; default: one cell."""

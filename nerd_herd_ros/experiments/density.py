@@ -41,11 +41,17 @@ from typing import Any
 import numpy as np
 
 from . import chapter5_common as c5
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import ARENA_SIDE, DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, OptionRange, Protocol, at_least
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "sizes": [2, 5, 10, 15, 20],  # group sizes (densities) in the same arena
     "arena": 5.0,  # square arena side, m
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "sizes": at_least(2),  # the estimate needs another robot to meet
+    "arena": ARENA_SIDE,
 }
 #: Robot centres stay this far from the walls (half the body width), m.
 WALL_MARGIN = 0.15
@@ -164,6 +170,7 @@ class DensityExperiment(Experiment):
         "dynamics (section 2.4.8)."
     )
     protocol = Protocol(trials=6, robots=20, duration=240.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         sizes = sorted({int(n) for n in protocol.options["sizes"] if 2 <= int(n) <= int(protocol.robots)})
@@ -339,4 +346,4 @@ def _figures(per: list[dict[str, Any]], out_dir: Path) -> list[str]:
     return ["density.png"]
 
 
-__all__ = ["DEFAULT_OPTIONS", "DensityExperiment", "estimate", "run_density_trial"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "DensityExperiment", "estimate", "run_density_trial"]

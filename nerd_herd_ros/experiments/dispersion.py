@@ -57,7 +57,20 @@ import numpy as np
 
 from . import chapter4_common as c4
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    positive,
+    unchecked,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "arena": 5.0,  # square arena side, m
@@ -67,6 +80,17 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "variants": True,  # also run the two-nearest and potential-field algorithms (homogeneous)
     "optimal": True,  # also run the total-knowledge outer-layer-first planner on the packed starts
     "margin": 0.1,  # the planner's targets are delta + margin apart, m
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "arena": ARENA_SIDE,
+    "delta": positive("m"),
+    "sizes": at_least(1),
+    "spacing": positive("m"),
+    "variants": unchecked("true or false"),
+    "optimal": unchecked("true or false"),
+    "margin": at_least(0.0, "m"),
 }
 
 ALGORITHMS = ("centroid", "neighbor", "potential")
@@ -182,6 +206,7 @@ class DispersionExperiment(Experiment):
         "and the distributed algorithms are slower only by a constant factor (section 4.5.3, Figure 4-21)."
     )
     protocol = Protocol(trials=20, robots=20, duration=240.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         o = protocol.options
@@ -605,4 +630,4 @@ def _section(o: dict[str, Any], sizes: list[int], rows: list[dict[str, Any]], hh
     return "\n".join(out)
 
 
-__all__ = ["DEFAULT_OPTIONS", "DispersionExperiment", "OuterLayerFirst", "packed_poses", "start_world"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "DispersionExperiment", "OuterLayerFirst", "packed_poses", "start_world"]

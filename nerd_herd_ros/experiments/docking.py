@@ -30,7 +30,19 @@ import numpy as np
 
 from . import chapter5_common as c5
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "sizes": [1, 2, 3, 4, 5],
@@ -42,6 +54,19 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "sample": 0.5,  # s between ground-truth checks
     "avoid_variants": [0.35, 0.65],  # δ_avoid values tried with the largest group (default 0.5)
     "variant_trials": 10,
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "sizes": at_least(1),
+    "width": ARENA_SIDE,
+    "height": ARENA_SIDE,
+    "edge_y": positive("m"),
+    "parked_band": positive("m"),
+    "hold": positive("s"),
+    "sample": positive("s"),
+    "avoid_variants": positive("m"),
+    "variant_trials": at_least(0),  # 0: no δ_avoid variants
 }
 
 
@@ -119,6 +144,7 @@ class DockingExperiment(Experiment):
         "conditions, to the number of robots, and to their avoidance strategies\" (section 5.2.3)."
     )
     protocol = Protocol(trials=20, robots=5, duration=300.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         o = protocol.options
@@ -281,4 +307,4 @@ def _figures(per: list[dict[str, Any]], variants: list[dict[str, Any]], rows: li
     return ["docking.png"]
 
 
-__all__ = ["DEFAULT_OPTIONS", "DockingExperiment", "run_dock_trial", "world"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "DockingExperiment", "run_dock_trial", "world"]

@@ -45,7 +45,19 @@ import numpy as np
 
 from . import chapter5_common as c5
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "length": 10.0,  # corridor length (x), m
@@ -56,6 +68,18 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "barrier_robots": 5,  # flock size of the barrier experiment (Figures 5-10, 5-11: five robots)
     "barrier_trials": 20,  # trials of the barrier experiment
     "sample": 0.5,  # s between ground-truth samples
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "length": ARENA_SIDE,
+    "width": ARENA_SIDE,
+    "home_side": positive("m"),
+    "race_sizes": at_least(1),
+    "stability_sizes": at_least(2),  # a flock of one has no stability to compare
+    "barrier_robots": at_least(2),
+    "barrier_trials": at_least(0),  # 0: no barrier experiment
+    "sample": positive("s"),
 }
 SMALL_FLOCK = 4  # thesis: "flocks of four or fewer agents were less stable"
 
@@ -227,6 +251,7 @@ class FlockingExperiment(Experiment):
         "obstacle and rejoined on the other side\" (section 5.2.1, Figures 5-10 to 5-13)."
     )
     protocol = Protocol(trials=8, robots=20, duration=600.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         o = protocol.options
@@ -529,4 +554,4 @@ def _section(race: list[dict[str, Any]], stab: list[dict[str, Any]], barrier: di
     return "\n".join(out)
 
 
-__all__ = ["DEFAULT_OPTIONS", "FlockingExperiment", "geometry", "run_flock_trial"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "FlockingExperiment", "geometry", "run_flock_trial"]

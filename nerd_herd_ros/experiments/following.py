@@ -45,7 +45,20 @@ import numpy as np
 
 from . import chapter4_common as c4
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    Range,
+    at_least,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "arena": 6.0,  # square arena side, m
@@ -55,6 +68,17 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "theta": 0.5,  # θ of the ground-truth test, rad (behavior default follow.theta)
     "grace": 1.0,  # a pair fails when the test is false for longer than this, s
     "nearly_identical": 0.25,  # |mean3 - mean2| / mean2 below this counts as nearly identical
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "arena": ARENA_SIDE,
+    "sizes": at_least(2),  # a queue has a leader and at least one follower
+    "spacing": positive("m"),
+    "delta_follow": positive("m"),
+    "theta": Range(low=0.0, low_open=True, high=math.pi, unit="rad"),
+    "grace": at_least(0.0, "s"),  # 0: a pair fails the first tick its test is false
+    "nearly_identical": at_least(0.0),
 }
 
 _MOVING = 0.01  # m/s
@@ -102,6 +126,7 @@ class FollowingExperiment(Experiment):
         "the rest."
     )
     protocol = Protocol(trials=20, robots=3, duration=300.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         sizes = [n for n in c4.sizes_up_to(protocol.options["sizes"], protocol.robots) if n >= 2]
@@ -277,4 +302,4 @@ class FollowingExperiment(Experiment):
                         printed="\n".join(lines))
 
 
-__all__ = ["DEFAULT_OPTIONS", "FollowingExperiment", "following_now", "queue_poses"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "FollowingExperiment", "following_now", "queue_poses"]

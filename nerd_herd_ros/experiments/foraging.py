@@ -35,7 +35,20 @@ import numpy as np
 
 from . import chapter5_common as c5
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    Range,
+    at_least,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "sizes": [1, 2, 3, 4, 5, 6, 7, 20],  # group sizes
@@ -46,6 +59,18 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "pile_radius": 0.5,  # m
     "start_side": 1.8,  # robots start in [0, s] x [0, s], s = max(start_side, sqrt(N * 0.32)), m
     "sample": 30.0,  # s between samples of the delivery curve
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "sizes": at_least(1),
+    "arena": ARENA_SIDE,
+    "home": positive("m"),
+    "pucks": at_least(1),
+    "pile": Range(low=0.0, length=2, unit="m"),  # x, y
+    "pile_radius": positive("m"),
+    "start_side": positive("m"),
+    "sample": positive("s"),  # the analysis divides the duration by it
 }
 THESIS_SHARE = 2.0 / 3.0  # "about two thirds of the pucks were collected" in 15 minutes
 THESIS_SIZES = (6, 7)  # the group sizes of Figures 5-14 to 5-16
@@ -156,10 +181,9 @@ class ForagingExperiment(Experiment):
         "outside home \"were pushed around and gradually dispersed over an expanding area\" (section 5.2.2)."
     )
     protocol = Protocol(trials=4, robots=20, duration=900.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
-        if not float(protocol.options["sample"]) > 0:  # the analysis divides the duration by it
-            raise ValueError(f"option sample: expected seconds > 0, got {protocol.options['sample']!r}")
         sizes = sorted({int(n) for n in protocol.options["sizes"] if 1 <= int(n) <= int(protocol.robots)})
         if not sizes:
             raise ValueError(f"no group size of {protocol.options['sizes']} is at most --robots {protocol.robots}")
@@ -443,4 +467,4 @@ def _section(per: list[dict[str, Any]], parts: dict[str, bool], share: dict[str,
     return "\n".join(out)
 
 
-__all__ = ["DEFAULT_OPTIONS", "ForagingExperiment", "run_forage_trial", "world"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "ForagingExperiment", "run_forage_trial", "world"]

@@ -37,7 +37,19 @@ import numpy as np
 
 from . import chapter4_common as c4
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    positive,
+)
 
 DEFAULT_OPTIONS: dict[str, Any] = {
     "arena": 5.0,  # square arena side, m
@@ -46,6 +58,16 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "start_clearance": 0.5,  # start centres at least this far apart, m
     "start_margin": 0.3,  # start centres at least this far outside the home region, m
     "trail_every": 2.0,  # seconds between the trail samples kept in trials.jsonl (figure)
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "arena": ARENA_SIDE,
+    "home": positive("m"),
+    "sizes": at_least(1),
+    "start_clearance": at_least(0.0, "m"),
+    "start_margin": at_least(0.0, "m"),
+    "trail_every": positive("s"),
 }
 
 _BLOCKED_SPEED = 0.01  # m/s
@@ -80,6 +102,7 @@ class HomingExperiment(Experiment):
         "(section 4.4.5, Figures 4-10 and 4-11; the thesis gives trails, no numbers)."
     )
     protocol = Protocol(trials=20, robots=20, duration=200.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         return [{"robots": n} for n in c4.sizes_up_to(protocol.options["sizes"], protocol.robots)]
@@ -310,4 +333,4 @@ def _trails(path: Path, rows: list[dict[str, Any]], sizes: list[int], arena: flo
     pyplot.close(fig)
 
 
-__all__ = ["DEFAULT_OPTIONS", "HomingExperiment", "entry_distance"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "HomingExperiment", "entry_distance"]

@@ -53,7 +53,22 @@ from typing import Any
 
 import numpy as np
 
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    ARENA_SIDE,
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    between,
+    one_of,
+    positive,
+    unchecked,
+)
 
 STRATEGIES: tuple[str, ...] = ("q_learning", "heterogeneous", "progress")
 STRATEGY_LABELS: dict[str, str] = {
@@ -86,6 +101,25 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "behavior": {},  # BehaviorParams overrides, e.g. --set 'behavior={conditions.intruder_hysteresis: 0.2}'
     "world": {},  # SimConfig overrides, e.g. --set 'world={radio.position_noise: 0.0}' (diagnostics, robustness)
     "policies": [],  # fixed policies run on each trial's world (section 8.4), e.g. --set 'policies=[table_8_1]'
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "arena": ARENA_SIDE,
+    "home": positive("m"),
+    "pucks": at_least(1),
+    "pile_radius": positive("m"),
+    "start": one_of("home", "random", "either"),
+    "day": positive("s"),
+    "night": at_least(0.0, "s"),  # 0: no night (ClockParams.night_length)
+    "rate": between(1.0, 100.0, "Hz"),  # the simulator's sensors.rate limits
+    "intruder_radius": at_least(0.0, "m"),
+    "scaling": at_least(0),  # 0: no scaling comparison
+    "sample": positive("s"),
+    "learner": unchecked("LearnerParams overrides, checked by LearnerParams at trial start"),
+    "behavior": unchecked("BehaviorParams overrides, checked by BehaviorParams at trial start"),
+    "world": unchecked("SimConfig overrides, checked by SimConfig at trial start"),
+    "policies": unchecked("known policy names, each once"),
 }
 
 
@@ -207,14 +241,12 @@ class LearningExperiment(Experiment):
         "learning at once slow every strategy down, Q-learning most (section 8.5.3)."
     )
     protocol = Protocol(trials=20, robots=4, duration=900.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     # ------------------------------------------------------------------ cells
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         from .learning_policies import check_names
 
-        start = protocol.options.get("start", "either")
-        if start not in ("home", "random", "either"):  # checked here too: before any trial runs
-            raise ValueError(f"option start: expected home, random or either, got {start!r}")
         cells: list[dict[str, Any]] = [{"strategy": s} for s in STRATEGIES]
         k = int(protocol.options.get("scaling", 0) or 0)
         if k > 0 and k != protocol.robots:
@@ -354,4 +386,5 @@ class LearningExperiment(Experiment):
         return analyse(self, rows, protocol, out_dir)
 
 
-__all__ = ["DEFAULT_OPTIONS", "FIGDIR", "LearningExperiment", "STRATEGIES", "DIFFERS", "PARTLY", "REPRODUCED"]
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "FIGDIR", "LearningExperiment", "STRATEGIES", "DIFFERS", "PARTLY",
+           "REPRODUCED"]

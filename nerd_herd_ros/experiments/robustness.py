@@ -43,7 +43,19 @@ import numpy as np
 
 from . import chapter5_common as c5
 from . import stats
-from .base import DIFFERS, FIGDIR, PARTLY, REPRODUCED, Analysis, Experiment, Protocol
+from .base import (
+    DIFFERS,
+    FIGDIR,
+    PARTLY,
+    REPRODUCED,
+    Analysis,
+    Experiment,
+    OptionRange,
+    Protocol,
+    at_least,
+    between,
+    positive,
+)
 
 TASKS: tuple[str, ...] = ("following", "flocking", "foraging", "learning")
 #: Headline measure per task and whether larger is better.
@@ -75,6 +87,27 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "learn_robots": 4,  # foraging and learning run the protocol's duration
     "fail_at": 20.0,  # s, stability: robot 0 of the flock fails
     "scaling": {"following": [2, 5], "flocking": [3, 10], "foraging": [2, 10]},
+}
+
+#: The allowed values of every option (the runner refuses others before any trial; ``experiment list`` shows them).
+#: Noise and loss levels within the simulator's limits (radio.loss, radio.position_noise, sensors.ir_noise).
+OPTION_RANGES: dict[str, OptionRange] = {
+    "radio_loss": between(0.0, 1.0),
+    "position_noise": between(0.0, 5.0, "m"),
+    "ir_noise": between(0.0, 1.0, "m"),
+    "bounds": {"radio_loss": between(0.0, 1.0), "position_noise": between(0.0, 5.0, "m"),
+               "ir_noise": between(0.0, 1.0, "m")},
+    "margin": at_least(0.0),
+    "trials_slow": at_least(0),  # 0: no foraging and learning sweeps
+    "trials_criteria": at_least(0),  # 0: no repeatability and stability cells
+    "follow_robots": at_least(2),
+    "follow_duration": positive("s"),
+    "flock_robots": at_least(2),  # stability: one fails, the others go on
+    "flock_cap": positive("s"),
+    "forage_robots": at_least(1),
+    "learn_robots": at_least(1),
+    "fail_at": at_least(0.0, "s"),
+    "scaling": {"following": at_least(2), "flocking": at_least(1), "foraging": at_least(1)},
 }
 
 
@@ -217,6 +250,7 @@ class RobustnessExperiment(Experiment):
     #: trials: per sweep point of following and flocking; duration: simulated s of the foraging and learning
     #: trials; robots: unused (each task has its own group size option).
     protocol = Protocol(trials=5, robots=5, duration=600.0, options=dict(DEFAULT_OPTIONS))
+    option_ranges = OPTION_RANGES
 
     def cells(self, protocol: Protocol) -> list[dict[str, Any]]:
         o = protocol.options
@@ -597,5 +631,5 @@ def _section(table: dict[str, Any], tasks: list[str], d: dict[str, float], bound
     return "\n".join(out)
 
 
-__all__ = ["DEFAULT_OPTIONS", "RobustnessExperiment", "run_following_trial", "run_learning_trial",
+__all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "RobustnessExperiment", "run_following_trial", "run_learning_trial",
            "run_robustness_trial"]

@@ -41,7 +41,7 @@ import numpy as np
 
 from nerd_herd_ros.params import ConfigError
 
-from .base import FIGDIR, Analysis, Experiment, Protocol
+from .base import FIGDIR, Analysis, Experiment, Protocol, check_ranges
 from .progress import ProgressBar, clock
 
 DEFAULT_JOBS = 2
@@ -96,11 +96,16 @@ def tasks_for(experiment: Experiment, protocol: Protocol, seed: int) -> list[Tas
 
 def check(experiment: Experiment, seed: int = 0, trials: int | None = None, robots: int | None = None,
           duration: float | None = None, options: Mapping[str, Any] | None = None) -> tuple[Protocol, list[Task]]:
-    """The protocol and tasks of a run, or a ValueError naming the bad override (before any trial runs)."""
+    """The protocol and tasks of a run, or a ValueError naming the bad override (before any trial runs).
+
+    Overrides are checked for their kind (:meth:`Protocol.replaced`), then every option against
+    the experiment's declared ranges (:func:`~.base.check_ranges`), then by the experiment's cells.
+    """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     try:
         protocol = experiment.protocol.replaced(trials, robots, duration, options)
+        check_ranges(protocol.options, experiment.option_ranges)
     except ValueError as exc:
         raise ValueError(f"{experiment.name}: {exc}") from exc
     try:
