@@ -94,6 +94,9 @@ BAD = [
     ("robustness", "forage_robots=0", "forage_robots: 0 is outside the allowed range (>= 1)"),
     ("robustness", "learn_robots=0", "learn_robots: 0 is outside the allowed range (>= 1)"),
     ("robustness", "fail_at=-1", "fail_at: -1.0 is outside the allowed range (>= 0 s)"),
+    ("robustness", "scaling={learning: [0]}", "scaling.learning[0]: 0 is outside the allowed range (>= 1)"),
+    ("robustness", "scaling={walking: [3]}",
+     "scaling.walking: unknown key (known: following, flocking, foraging, learning)"),
     ("robustness", "scaling={following: [1]}", "scaling.following[0]: 1 is outside the allowed range (>= 2)"),
 ]
 
@@ -163,7 +166,7 @@ GOOD = [
     ("density", {"sizes": [2]}),
     ("robustness", {"radio_loss": [0, 1], "position_noise": [], "ir_noise": [0, 1], "trials_slow": 0,
                     "trials_criteria": 0, "margin": 0, "fail_at": 0, "bounds": {"radio_loss": 1},
-                    "scaling": {"following": [2], "flocking": [1], "foraging": [1]}}),
+                    "scaling": {"following": [2], "flocking": [1], "foraging": [1], "learning": [2]}}),
 ]
 
 

@@ -107,7 +107,7 @@ OPTION_RANGES: dict[str, OptionRange] = {
     "forage_robots": at_least(1),
     "learn_robots": at_least(1),
     "fail_at": at_least(0.0, "s"),
-    "scaling": {"following": at_least(2), "flocking": at_least(1), "foraging": at_least(1)},
+    "scaling": {"following": at_least(2), "flocking": at_least(1), "foraging": at_least(1), "learning": at_least(1)},
 }
 
 
