@@ -23,6 +23,7 @@ from nerd_herd_ros.experiments.dispersion import DEFAULT_OPTIONS as DISPERSION_O
 from nerd_herd_ros.experiments.dispersion import OuterLayerFirst, packed_poses, start_world
 from nerd_herd_ros.experiments.following import following_now, queue_poses
 from nerd_herd_ros.experiments.homing import entry_distance
+from nerd_herd_ros.params import ConfigError
 
 # tiny samples can be nearly constant: scipy's t-test warns about the precision of their variance
 pytestmark = pytest.mark.filterwarnings("ignore:Precision loss occurred:RuntimeWarning")
@@ -218,7 +219,7 @@ def test_dispersion_packed_start_has_no_overlapping_robots(n: int) -> None:
 
 
 def test_packed_poses_below_the_footprint_is_an_error() -> None:
-    with pytest.raises(ValueError, match=r"^spacing: 0\.36 m is less than the 0\.3606 m"):
+    with pytest.raises(ConfigError, match=r"^spacing: 0\.36 m is less than the 0\.3606 m"):
         packed_poses(5, 5.0, 0.36, np.random.default_rng(0), (0.04, math.hypot(0.15, 0.1)))
 
 

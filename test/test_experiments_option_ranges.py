@@ -247,3 +247,18 @@ def test_a_nested_config_option_is_left_to_its_config_and_exits_2(tmp_path: Path
     assert err.startswith("nerd_herd experiment: invalid configuration: learning: trial 0 of cell 0 refused")
     assert message in err and "Traceback" not in err and err.count("\n") == 1
     assert not (out / "learning").exists()
+
+
+def test_a_dispersion_pitch_below_the_robots_footprint_exits_2(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros.cli import main
+
+    out = tmp_path / "out"
+    code = main(["experiment", "dispersion", "--out", str(out), "--trials", "1", "--duration", "5", "--jobs", "1",
+                 "--quiet", "--set", "spacing=0.3", "--set", "sizes=[3]", "--set", "variants=false",
+                 "--set", "optimal=false"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "refused" in err and "spacing: 0.3 m is less than the 0.3606 m" in err
+    assert "Traceback" not in err and err.count("\n") == 1
+    assert not (out / "dispersion").exists()

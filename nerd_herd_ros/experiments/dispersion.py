@@ -55,6 +55,8 @@ from typing import Any
 
 import numpy as np
 
+from nerd_herd_ros.params import ConfigError
+
 from . import chapter4_common as c4
 from . import stats
 from .base import (
@@ -165,7 +167,7 @@ def packed_poses(n: int, arena: float, spacing: float, rng: np.random.Generator,
     """
     dx, r = footprint
     if spacing < 2.0 * r:
-        raise ValueError(f"spacing: {spacing:g} m is less than the {2 * r:.4f} m a robot needs (the diameter of "
+        raise ConfigError(f"spacing: {spacing:g} m is less than the {2 * r:.4f} m a robot needs (the diameter of "
                          "the circle containing its body and fork); robots would overlap at the start")
     centres = c4.hex_cluster(n, spacing) + arena / 2.0
     heading = rng.uniform(-math.pi, math.pi, size=n)
