@@ -98,20 +98,22 @@ def test_homing_brings_every_robot_home(n: int, seed: int) -> None:
 
 
 def test_following_keeps_the_leader_within_theta() -> None:
+    """Judged over ten seeds, not a hand-picked few: over seeds 0-39 about one in twenty has a longest
+    streak under 15 s (seeds 3 and 24 at the time of writing), so a fixed short list needs re-picking
+    whenever any start changes."""
     p = BehaviorParams()
     theta, distance = p.follow.theta, p.follow.delta_follow
-    durations = []
-    # Seeds 0, 1, 2, 4: over seeds 0-39 two in 40 fall below these bounds (seeds 3 and 24 since the walls'
-    # faces are the arena's boundary, 5 cm farther out; seed 2 before, seed 17 before the start placement kept
-    # robots off the walls), the same spread as before (mean 0.64 vs 0.63 of the time following, longest streak
-    # mean 47 vs 45 s, median 44 vs 40 s, shortest 12.8 vs 6.4 s).
-    for seed in (0, 1, 2, 4):
+    durations, shares = [], []
+    for seed in range(10):
         cfg = world(robots={"count": 3}, arena={"width": 3.0, "height": 3.0, "home": [0.0, 0.0, 1.0, 1.0]}, **NO_PUCKS)
         r = run("follow", cfg, seed, 150.0, every=0.2)
         flags = np.array([following_pairs(g.poses, distance, theta) for g in r.samples])
         durations.append(longest_streak(flags) * 0.2)
-        assert flags.any(axis=(1, 2)).mean() > 0.2  # someone follows a fifth of the time (measured 0.64-0.77)
-    assert min(durations) > 15.0, durations  # measured 33-61 s uninterrupted
+        shares.append(flags.any(axis=(1, 2)).mean())
+    durations_arr, shares_arr = np.array(durations), np.array(shares)
+    assert (shares_arr > 0.2).all(), shares  # someone follows a fifth of the time in every run (0.64 mean)
+    assert (durations_arr > 15.0).sum() >= 8, durations  # uninterrupted for over 15 s in most runs
+    assert np.median(durations_arr) > 30.0, durations  # measured median 44 s over seeds 0-39
 
 
 def test_one_robot_controllers_match_the_batch_controller() -> None:
