@@ -49,9 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"nerd_herd {args.command}: invalid configuration: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"nerd_herd {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where a command maps it (exit_code 143)
+        code = int(getattr(exc, "exit_code", 130))
+        print(f"nerd_herd {args.command}: {'terminated' if code == 143 else 'interrupted'}", file=sys.stderr)
+        return code
     except (BagError, BagReadError) as exc:  # the message names the bag / file
         print(f"nerd_herd {args.command}: {exc}", file=sys.stderr)
         return 1

@@ -9,8 +9,45 @@ one, ``nerd_herd experiment all`` runs every registered one and writes
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from types import FrameType
 
 from nerd_herd_ros.commands.argtypes import positive_int
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """While running, SIGTERM to this process unwinds it like Ctrl-C (exit 143) instead of killing it outright.
+
+    Killed outright, a run would leave its hidden ``.NAME.partial-PID`` directory behind.  Forked
+    trial workers inherit the handler; in them it restores the default action and re-sends the
+    signal, so a worker still just dies.
+    """
+    from nerd_herd_ros.experiments import runner
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pid = os.getpid()
+
+    def on_term(signum: int, frame: FrameType | None) -> None:
+        if os.getpid() != pid:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        runner.request_stop()  # raises Terminated, or (trials in workers) lets the waiting loop raise it
+
+    runner.clear_stop()
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        runner.clear_stop()
 
 
 def _option(text: str) -> tuple[str, object]:
@@ -111,8 +148,9 @@ def run(args: argparse.Namespace) -> int:
             total = sum(r.trials_elapsed for r in results)
             (Path(args.out) / "REPORT.md").write_text(runner.report_markdown(results, total))
         return 0
-    if args.name == "all":
-        runner.run_many(experiments, **kwargs)
-    else:
-        runner.run(experiments[0], **kwargs)
+    with sigterm_as_interrupt():
+        if args.name == "all":
+            runner.run_many(experiments, **kwargs)
+        else:
+            runner.run(experiments[0], **kwargs)
     return 0

@@ -31,6 +31,7 @@ import multiprocessing
 import os
 import shutil
 import sys
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -264,6 +265,37 @@ def write_json(path: Path, data: Any) -> None:
     path.write_text(json.dumps(_plain(data), indent=2, allow_nan=False) + "\n")
 
 
+class Terminated(KeyboardInterrupt):
+    """A stop was requested (SIGTERM, :func:`request_stop`): unwinds like Ctrl-C, exit status 143."""
+
+    exit_code = 143
+
+
+_STOP = threading.Event()
+_WAITING_ON_POOL = threading.Event()  # execute() runs the trials in worker processes (not in this thread)
+
+
+def request_stop() -> None:
+    """Ask the running :func:`execute` to stop: at once if a trial runs in this thread, else within 0.25 s.
+
+    Meant for a signal handler.  While the trials run in worker processes the handler only sets a
+    flag the waiting loop checks: an exception raised inside the executor's machinery (its locks, a
+    fork) could be swallowed or leave it unable to shut down.
+    """
+    _STOP.set()
+    if not _WAITING_ON_POOL.is_set():
+        raise Terminated()
+
+
+def clear_stop() -> None:
+    _STOP.clear()
+
+
+def _check_stop() -> None:
+    if _STOP.is_set():
+        raise Terminated()
+
+
 def _pool(jobs: int) -> cf.ProcessPoolExecutor:
     # fork where the platform has it: workers start at once and experiments defined in a script
     # (no ``if __name__ == "__main__"`` guard) work; spawn elsewhere
@@ -281,22 +313,29 @@ def execute(experiment: Experiment, tasks: Sequence[Task], jobs: int = DEFAULT_J
     try:
         if jobs == 1:
             for task in tasks:
+                _check_stop()
                 c, k, metrics, dt = _run_task(experiment, task)
                 results[(c, k)] = (metrics, dt)
                 bar.advance()
         else:
+            _WAITING_ON_POOL.set()  # from before the workers fork (a signal during a fork must not raise)
             with _pool(jobs) as pool:
                 futures = [pool.submit(_run_task, experiment, task) for task in tasks]
                 try:
-                    for fut in cf.as_completed(futures):
-                        c, k, metrics, dt = fut.result()
-                        results[(c, k)] = (metrics, dt)
-                        bar.advance()
+                    pending = set(futures)
+                    while pending:
+                        _check_stop()
+                        done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                        for fut in done:
+                            c, k, metrics, dt = fut.result()
+                            results[(c, k)] = (metrics, dt)
+                            bar.advance()
                 except BaseException:
                     for f in futures:
                         f.cancel()
                     raise
     finally:
+        _WAITING_ON_POOL.clear()
         bar.close()
     rows = []
     for task in tasks:
