@@ -305,7 +305,7 @@ def test_total_knowledge_planner_disperses_a_packed_group() -> None:
     c4.place(sim, packed_poses(n, 5.0, 0.37, np.random.default_rng(0), sim.geom.footprint))
     poses = sim.ground_truth().poses
     planner = OuterLayerFirst(poses, 0.75, 0.1, 0.37, footprint_dx=sim.geom.footprint[0])
-    assert planner.scale == pytest.approx(0.85 / c4.distances(poses).min())
+    assert planner.scale == pytest.approx(0.85 / 0.37)  # the lattice's pitch, not the chassis centres' closest pair
     # the layers are the lattice's rings (footprint centres), whatever the headings
     lattice = c4.hex_cluster(n, 0.37)
     assert planner.layer.tolist() == np.rint(np.hypot(lattice[:, 0], lattice[:, 1]) / 0.37).astype(int).tolist()
@@ -316,6 +316,23 @@ def test_total_knowledge_planner_disperses_a_packed_group() -> None:
         if c4.dispersed(sim.ground_truth().poses, 0.75):
             break
     assert c4.dispersed(sim.ground_truth().poses, 0.75)
+
+
+def test_total_knowledge_targets_scale_the_lattice_and_stay_inside_the_arena() -> None:
+    """The planner scales the packed start's lattice (footprint centres), whatever the headings: its targets are
+    delta + margin apart and, for the default protocol's 20 robots in 5 m, inside the walls (scaling the chassis
+    centres, up to 2 * footprint_dx off the lattice, put the outer ring beyond them)."""
+    from nerd_herd_ros.sim.body import BodyGeometry
+    from nerd_herd_ros.sim.config import SimConfig
+
+    footprint = BodyGeometry.from_config(SimConfig()).footprint
+    half_width = SimConfig().robots.width / 2
+    for seed in range(20):
+        poses = packed_poses(20, 5.0, 0.37, np.random.default_rng(seed), footprint)
+        planner = OuterLayerFirst(poses, 0.75, 0.1, 0.37, footprint_dx=footprint[0])
+        assert planner.scale == pytest.approx(0.85 / 0.37), seed
+        assert c4.distances(planner.target).min() == pytest.approx(0.85), seed
+        assert planner.target.min() > half_width and planner.target.max() < 5.0 - half_width, seed
 
 
 def _following_rows(durations: dict[int, list[float]]) -> list[dict]:

@@ -103,11 +103,14 @@ ALGO_LABEL = {"centroid": "centroid (Alg. 4.5)", "neighbor": "two-nearest (Alg. 
 class OuterLayerFirst:
     """The total-knowledge dispersion baseline: a centralized planner on the true poses.
 
-    ``poses`` ``(n, 3)`` is the packed start.  Targets: the configuration
-    scaled about its centroid by ``k = (delta + margin) / d_min``.  Layers:
-    ``round(r / spacing)`` of each robot's distance ``r`` from the centroid,
-    measured between the footprint centres (``footprint_dx`` ahead of the
-    chassis centres: the lattice points of a packed start);
+    ``poses`` ``(n, 3)`` is the packed start.  Both targets and layers are
+    taken from the footprint centres (``footprint_dx`` ahead of the chassis
+    centres: the lattice points of a packed start), not from the chassis
+    centres, which random headings put up to ``2 * footprint_dx`` off the
+    lattice.  Targets (for the chassis centres): the footprint configuration
+    scaled about its centroid by ``k = (delta + margin) / d_min``, ``d_min``
+    its closest pair (the lattice pitch).  Layers: ``round(r / spacing)`` of
+    each footprint centre's distance ``r`` from the centroid;
     the outermost moves first, a layer starts when every robot of the layers
     outside it is within ``tol`` of its target (or has made no progress for
     ``patience`` s).  Each moving robot turns toward its target and drives
@@ -119,13 +122,15 @@ class OuterLayerFirst:
         poses = np.asarray(poses, dtype=float)
         xy = poses[:, :2]
         self.n = xy.shape[0]
-        centre = xy.mean(axis=0)
-        rel = xy - centre
-        dmin = float(c4.distances(xy).min()) if self.n > 1 else 1.0
-        self.scale = max(1.0, (delta + margin) / max(dmin, 1e-6))
-        self.target = centre + self.scale * rel
+        # The lattice the packed start was built on: scaling the chassis centres instead would take their
+        # heading-dependent closest pair (down to pitch - 2 * footprint_dx) for d_min, spread the targets
+        # up to a quarter wider than needed and put the outer ring of 20 robots outside a 5 m arena.
         fp = xy + footprint_dx * np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
-        fp_rel = fp - fp.mean(axis=0) if self.n else fp
+        centre = fp.mean(axis=0) if self.n else np.zeros(2)
+        fp_rel = fp - centre
+        dmin = float(c4.distances(fp).min()) if self.n > 1 else 1.0
+        self.scale = max(1.0, (delta + margin) / max(dmin, 1e-6))
+        self.target = centre + self.scale * fp_rel
         r = np.hypot(fp_rel[:, 0], fp_rel[:, 1])
         self.layer = np.rint(r / max(spacing, 1e-6)).astype(int)
         self.layers = sorted(set(self.layer.tolist()), reverse=True)
