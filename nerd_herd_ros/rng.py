@@ -43,3 +43,18 @@ def robot_stream(seed: int, name: str, robot: int) -> np.random.Generator:
     """The generator of stream ``name`` for robot ``robot`` alone (used by per-robot nodes)."""
     index = STREAMS.index(name)
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(index, 1_000_000 + int(robot))))
+
+
+#: First element of the spawn key of :func:`experiment_stream` (no stream of :func:`streams`, whose keys
+#: are ``(k,)``, or of :func:`robot_stream`, ``(k, 1_000_000 + robot)``, starts with it).
+EXPERIMENT_KEY = 2_000_000
+
+
+def experiment_stream(seed: int, key: int) -> np.random.Generator:
+    """A generator for an experiment's own draws (start poses, headings) with the trial's ``seed``.
+
+    Independent of every simulator and controller stream of the same seed: an experiment that
+    places robots itself must not replay, say, the simulator's hardware draws as its headings.
+    """
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(EXPERIMENT_KEY, int(key))))
+

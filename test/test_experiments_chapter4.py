@@ -157,12 +157,22 @@ def test_homing_outputs(runs: dict) -> None:
     for x in rows:
         assert 0.0 <= float(x["arrived_share"]) <= 1.0 and 0.0 <= float(x["home_share_end"]) <= 1.0
         pr = _f(x["path_ratio_mean"])
-        assert math.isnan(pr) or pr >= 0.99  # a path is never shorter than the straight line (1 cm slack)
+        assert math.isnan(pr) or pr > 0.5  # near 1 for a direct path (it can dip below 1: next loop)
         assert float(x["blocked_s_per_robot"]) <= 30.0 + 1e-9
         assert (x["all_home"] == "true") == math.isfinite(_f(x["time_all_home_s"]))
     for row in r.rows:
         assert len(row["arrival"]) == len(row["path_ratio"]) == row["robots"]
         assert len(row["trail"][0]) == row["robots"]
+        # The ratio's denominator is the distance to home along the line to p_home; a robot can enter
+        # home nearer than that (it starts on a random heading and turns while it drives), but its path
+        # is never shorter than the straight distance from its start to the home region itself.
+        h = float(row["home"])
+        start = np.array(row["trail"][0], dtype=float)  # rounded to 1 cm
+        along = entry_distance(start, (h / 2.0, h / 2.0), (0.0, 0.0, h, h))
+        nearest = np.hypot(np.clip(start[:, 0] - h, 0.0, None), np.clip(start[:, 1] - h, 0.0, None))
+        for ratio, a, d in zip(row["path_ratio"], along, nearest, strict=True):
+            if ratio is not None:
+                assert ratio * a >= d - 0.02, (ratio, a, d)
     h = json.loads((r.out_dir / "summary.json").read_text())["headline"]
     assert {"per_size", "trend", "smallest_vs_largest", "claims", "all_home_share"} <= set(h)
 

@@ -52,3 +52,17 @@ def test_int_seed_streams_unchanged(seed: int) -> None:
 def test_streams_are_distinct() -> None:
     draws = _draws(rngmod.streams(5))
     assert len({tuple(v) for v in draws.values()}) == len(rngmod.STREAMS)
+
+
+@pytest.mark.parametrize("key", [0, 1, 2, 3, 7])
+def test_an_experiments_own_stream_is_none_of_the_runs_streams(key: int) -> None:
+    from nerd_herd_ros.experiments.common import own_rng
+
+    seed = 12345
+    own = own_rng(seed, key).integers(0, 2**62, size=8).tolist()
+    run = [g.integers(0, 2**62, size=8).tolist() for g in rngmod.streams(seed).values()]
+    robots = [rngmod.robot_stream(seed, name, r).integers(0, 2**62, size=8).tolist()
+              for name in rngmod.STREAMS for r in range(4)]
+    assert own not in run and own not in robots
+    assert own == own_rng(seed, key).integers(0, 2**62, size=8).tolist()  # and it is seeded
+    assert own != own_rng(seed, key + 1).integers(0, 2**62, size=8).tolist()

@@ -24,8 +24,15 @@ def column(rows: Sequence[Mapping[str, Any]], key: str) -> list[float]:
 
 
 def own_rng(seed: int, key: int) -> np.random.Generator:
-    """A generator for an experiment's own draws (placement, headings), independent of the simulator's streams."""
-    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(key),)))
+    """A generator for an experiment's own draws (placement, headings), independent of the simulator's streams.
+
+    (Until 2026-12-13 this was ``spawn_key=(key,)``, the very key of ``rng.streams(seed)``'s
+    stream number ``key``: the dispersion headings replayed the simulator's hardware stream, the
+    homing starts its actuation stream and the following heading its sensor stream.)
+    """
+    from nerd_herd_ros.rng import experiment_stream
+
+    return experiment_stream(seed, key)
 
 
 def place(sim: Any, poses: np.ndarray) -> Any:
