@@ -198,3 +198,11 @@ def test_protocol_overrides_cap_the_sizes() -> None:
     assert max(c["robots"] for c in cells) == 5 and any(c["part"] == "barrier" for c in cells)
     with pytest.raises(ValueError):
         RobustnessExperiment.protocol.replaced(options={"no_such_option": 1})
+
+
+def test_foraging_section_with_one_trial_at_the_thesis_sizes_prints_no_nan(tmp_path: Path) -> None:
+    r = run(registry.get("foraging"), out=tmp_path, progress=False, echo=False, jobs=1, seed=3, trials=1,
+            robots=6, duration=20.0, options={"sizes": [6], "sample": 10.0})
+    text = (r.out_dir / "section.md").read_text()
+    assert "**About two thirds in 15 minutes**" in text
+    assert "nan" not in text and "one trial: no spread or CI" in text

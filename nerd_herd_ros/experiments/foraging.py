@@ -406,9 +406,11 @@ def _section(per: list[dict[str, Any]], parts: dict[str, bool], share: dict[str,
             f"{100 * p['follow_share']['mean']:.0f} % |")
     out += [
         "",
-        f"- **About two thirds in 15 minutes** (6-7 robots, the thesis's group sizes): {100 * share['mean']:.1f} % ± "
-        f"{100 * (share['std'] if math.isfinite(share['std']) else math.nan):.1f} (95 % CI "
-        f"{100 * share['ci95'][0]:.1f}–{100 * share['ci95'][1]:.1f} %, n {share['n']}) of the pucks in home after "
+        f"- **About two thirds in 15 minutes** (6-7 robots, the thesis's group sizes): {100 * share['mean']:.1f} %"
+        + (f" ± {100 * share['std']:.1f} (95 % CI {100 * share['ci95'][0]:.1f}–{100 * share['ci95'][1]:.1f} %, "
+           if math.isfinite(share["std"]) and all(math.isfinite(v) for v in share["ci95"])
+           else " (one trial: no spread or CI, ")
+        + f"n {share['n']}) of the pucks in home after "
         f"{protocol.duration:g} s vs about 67 %: {yes[parts['about_two_thirds_in_15_min']]} (criterion: within 15 "
         "points).",
         f"- **More robots deliver more** (1-7 robots): pucks in home vs N {c5.trend_text(more_trend)}; deliveries vs N "
