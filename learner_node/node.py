@@ -53,7 +53,6 @@ import math
 import os
 import re
 import sys
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +63,7 @@ from std_msgs.msg import Float32MultiArray, String, UInt8MultiArray
 
 from nerd_herd_ros import topics
 from nerd_herd_ros.learning import Learner, LearnerFileError, LearnerParams, load_robot, quarantine, save_robot
-from nerd_herd_ros.learning.persistence import read_snapshot
+from nerd_herd_ros.learning.persistence import read_snapshot, set_aside
 from nerd_herd_ros.learning.space import N_EVENTS
 from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.rng import robot_stream
@@ -122,18 +121,6 @@ def default_table_file(namespace: str) -> str:
     name = namespace.strip("/").replace("/", "_") or "root"
     home = os.environ.get("ROS_HOME") or os.path.join("~", ".ros")
     return os.path.join(home, "nerd_herd", f"{name}_learner.json")
-
-
-def set_aside(path: Path, tag: str) -> Path:
-    """Rename ``path`` to ``<name>.<tag>-<UTC timestamp>[-k]`` and return the new path."""
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    target = path.with_name(f"{path.name}.{tag}-{stamp}")
-    k = 0
-    while target.exists():
-        k += 1
-        target = path.with_name(f"{path.name}.{tag}-{stamp}-{k}")
-    os.rename(path, target)
-    return target
 
 
 def _due(now: float, last: float | None, period: float) -> bool:

@@ -229,17 +229,22 @@ def load_robot(learner: Learner, robot: int, path: str | os.PathLike[str]) -> No
         raise IncompatibleLearnerFile(path, str(exc)) from exc
 
 
-def quarantine(path: str | os.PathLike[str], now: datetime | None = None) -> Path:
-    """Move a rejected file aside to ``<name>.corrupt-<UTC timestamp>[-k]`` and return the new path."""
+def set_aside(path: str | os.PathLike[str], tag: str, now: datetime | None = None) -> Path:
+    """Rename ``path`` to ``<name>.<tag>-<UTC timestamp>[-k]`` (never over a file) and return the new path."""
     p = Path(path)
     stamp = (now or datetime.now(timezone.utc)).astimezone(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    target = p.with_name(f"{p.name}.corrupt-{stamp}")
+    target = p.with_name(f"{p.name}.{tag}-{stamp}")
     k = 0
     while target.exists():
         k += 1
-        target = p.with_name(f"{p.name}.corrupt-{stamp}-{k}")
+        target = p.with_name(f"{p.name}.{tag}-{stamp}-{k}")
     os.rename(p, target)
     return target
+
+
+def quarantine(path: str | os.PathLike[str], now: datetime | None = None) -> Path:
+    """Move a rejected file aside to ``<name>.corrupt-<UTC timestamp>[-k]`` and return the new path."""
+    return set_aside(path, "corrupt", now)
 
 
 @dataclass
