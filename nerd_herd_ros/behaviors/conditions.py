@@ -6,7 +6,6 @@ puck state, learned from the radio (section 5.1.2).
 
 ===================  ==========================================================
 at-home?             own position estimate inside the home region, ``home.margin`` in from its edges
-in-home-region?      own position estimate anywhere inside the home region (no margin)
 have-puck?           the gripper holds a puck
 crowded?             at least ``crowded_count`` known robots within ``crowded_radius``
 behind-kin?          a kin robot ahead (bearing within ±``behind_kin_angle``) within ``behind_kin_range``
@@ -18,6 +17,7 @@ ground-lost?         a down-pointing IR does not see the floor (Algorithm 5.2)
 obstacle-near?       IR within ``avoid.ir_threshold``, or a bump / fork-tip contact
 position-known?      an accepted position fix within ``position.timeout``
 alone?               no other robot is known (nothing fresh heard on the radio)
+in-home-region?      own position estimate anywhere inside the home region (no margin)
 ===================  ==========================================================
 """
 

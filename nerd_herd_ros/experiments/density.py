@@ -53,7 +53,10 @@ OPTION_RANGES: dict[str, OptionRange] = {
     "sizes": at_least(2),  # the estimate needs another robot to meet
     "arena": ARENA_SIDE,
 }
-#: Robot centres stay this far from the walls (half the body width), m.
+#: How near a wall's face the robots' centres come, m: the interaction space is the arena less this
+#: band.  Not half the body width (0.10 m): safe-wandering turns away before the body touches, and
+#: the fork keeps a robot facing a wall farther off; a review measured centres no nearer than 0.144 m
+#: (2026-12-13, with the walls' faces on the arena boundary).
 WALL_MARGIN = 0.15
 
 
