@@ -8,7 +8,8 @@ subscribes each ``radio/tx`` (one 9-byte packet, see
 :mod:`nerd_herd_ros.radio`) and ``position`` (the arena-frame estimate the
 adapter or any localisation publishes) and republishes every packet on the
 ``radio/rx`` of every *other* robot within ``range`` metres of the sender
-(both positions known; ``range: 0`` forwards to everyone regardless).  Packets
+(both positions known and no older than ``position_timeout`` seconds; ``range:
+0`` forwards to everyone regardless).  Packets
 of the wrong length are dropped and counted; packets are forwarded as they
 are (the receivers check magic and CRC themselves, as with a real radio).
 
@@ -41,6 +42,9 @@ QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "robots": (5, "Number of robots: namespaces robot_0 .. robot_<n-1>.", 1, 10000),
     "range": (3.0, "Radio range, m: packets reach only robots this close to the sender; 0 = everyone.", 0.0, 1e6),
+    "position_timeout": (5.0, "Seconds (node clock) after which a robot's last position no longer counts: it "
+                         "then neither sends nor receives until a new one arrives, as with no position; 0 = "
+                         "positions never expire.", 0.0, 1e6),
 }
 
 
@@ -52,7 +56,9 @@ class RadioRelay(Node):
             values[name] = declare_value(self, name, default, description, low=low, high=high)
         self.n = int(values["robots"])
         self.range = float(values["range"])
+        self.position_timeout = float(values["position_timeout"])
         self.xy = np.full((self.n, 2), np.nan)
+        self.fix_t = np.full(self.n, -np.inf)  # node-clock seconds of each robot's last position
         self.pub_rx = [self.create_publisher(UInt8MultiArray, topics.robot_topic(i, topics.RADIO_RX), QOS)
                        for i in range(self.n)]
         for i in range(self.n):
@@ -70,13 +76,21 @@ class RadioRelay(Node):
         p = msg.pose.pose.position
         if math.isfinite(p.x) and math.isfinite(p.y):
             self.xy[i] = (p.x, p.y)
+            self.fix_t[i] = self._now()
 
-    def receivers(self, sender: int) -> np.ndarray:
-        """Robots that hear ``sender`` now."""
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def receivers(self, sender: int, now: float | None = None) -> np.ndarray:
+        """Robots that hear ``sender`` at node-clock time ``now`` (default: the clock's now)."""
         others = np.arange(self.n) != sender
         if self.range <= 0:
             return np.flatnonzero(others)
-        d = np.linalg.norm(self.xy - self.xy[sender], axis=1)  # nan where a position is unknown
+        xy = self.xy
+        if self.position_timeout > 0:  # a stale position is no position (a clock that went back: still fresh)
+            age = (self._now() if now is None else now) - self.fix_t
+            xy = np.where((age <= self.position_timeout)[:, None], xy, np.nan)
+        d = np.linalg.norm(xy - xy[sender], axis=1)  # nan where a position is unknown or stale
         with np.errstate(invalid="ignore"):
             return np.flatnonzero(others & (d <= self.range))
 

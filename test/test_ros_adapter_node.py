@@ -475,3 +475,26 @@ def test_ctrl_c_sends_the_base_one_zero_command(ros, executor) -> None:
         if proc.poll() is None:
             proc.kill()
         proc.communicate()
+
+
+def test_radio_relay_forgets_a_stale_position(ros) -> None:
+    from adapter_node.radio_relay import RadioRelay
+
+    relay = RadioRelay(parameter_overrides=_params({"robots": 3, "range": 1.0, "position_timeout": 2.0}))
+    try:
+        relay.xy[:] = [(0.0, 0.0), (0.5, 0.0), (0.0, 0.5)]
+        relay.fix_t[:] = [10.0, 10.0, 7.0]
+        assert relay.receivers(0, now=10.5).tolist() == [1]  # robot 2's position is 3.5 s old: not in range
+        assert relay.receivers(2, now=10.5).tolist() == []  # nor does it reach anyone by it
+        assert relay.receivers(0, now=12.5).tolist() == []  # now the sender's own is stale too
+        relay.fix_t[2] = 10.4  # a new position arrives
+        assert relay.receivers(0, now=10.5).tolist() == [1, 2]
+    finally:
+        relay.destroy_node()
+    never = RadioRelay(parameter_overrides=_params({"robots": 2, "range": 1.0, "position_timeout": 0.0}))
+    try:
+        never.xy[:] = [(0.0, 0.0), (0.5, 0.0)]
+        never.fix_t[:] = [0.0, 0.0]
+        assert never.receivers(0, now=1e6).tolist() == [1]
+    finally:
+        never.destroy_node()
