@@ -116,7 +116,8 @@ def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Pa
         if msg.publish_time > 0:
             seen[msg.topic].add(msg.publish_time)
     for name in names:
-        assert len(seen[name]) == round(duration / dt), name
+        got = sorted(round(t * 1e-9, 3) for t in seen[name])
+        assert len(got) == round(duration / dt), (name, got)  # which messages went missing, in sim seconds
 
 
 def test_a_recorder_that_fails_to_close_still_lets_the_learners_save(ros, tmp_path: Path, monkeypatch) -> None:
@@ -135,3 +136,76 @@ def test_a_recorder_that_fails_to_close_still_lets_the_learners_save(ros, tmp_pa
         Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
     assert sorted(p.name for p in (tmp_path / "tables").glob("*.json")) == ["robot_0_learner.json",
                                                                           "robot_1_learner.json"]
+
+
+STUBBORN = """
+import faulthandler, signal, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+if sys.argv[1] == "dumps":
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+if sys.argv[2] == "ignores-term":
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+print("ready", flush=True)
+def stuck_in_shutdown():
+    time.sleep(60)
+stuck_in_shutdown()
+"""
+
+
+@pytest.mark.parametrize("dumps, term, how", [
+    ("dumps", "obeys-term", "ended on SIGTERM"),
+    ("dumps", "ignores-term", "was killed"),
+    ("silent", "obeys-term", "ended on SIGUSR1"),
+])
+def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkeypatch, dumps: str, term: str,
+                                                                   how: str) -> None:
+    """A node process that does not stop on SIGINT is asked for its stacks (where it hangs), then stopped and
+    reported; a process that stops on SIGINT is not reported."""
+    import subprocess
+    import sys
+
+    from nerd_herd_ros.ros import fleet
+
+    monkeypatch.setattr(fleet, "DUMP_WAIT", 1.0)
+    stubborn = subprocess.Popen([sys.executable, "-c", STUBBORN, dumps, term], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)
+    polite = subprocess.Popen([sys.executable, "-c", "import time; print('ready', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    for p in (stubborn, polite):
+        assert p.stdout is not None and p.stdout.readline() == b"ready\n"
+    failures = fleet.stop_processes([("polite", polite), ("robot_0/behavior_node", stubborn)], grace=0.5)
+
+    assert failures == [f"robot_0/behavior_node did not stop within 0.5 s of SIGINT and {how} "
+                        "(its Python stacks, if it printed them, are on stderr)"]
+    assert polite.returncode is not None and stubborn.returncode is not None
+    assert stubborn.stderr is not None
+    err = stubborn.stderr.read().decode()
+    assert ("in stuck_in_shutdown" in err) == (dumps == "dumps"), err
+
+
+def test_every_node_prints_its_stacks_on_sigusr1_and_still_stops_on_sigint(ros) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ)
+    node = subprocess.Popen([sys.executable, "-m", "behavior_node.node", "--ros-args", "-r", "__ns:=/robot_0"],
+                            env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    try:
+        assert node.stderr is not None
+        line = node.stderr.readline().decode()  # its start-up line: the node is spinning
+        assert "behavior_node" in line, line
+        node.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        assert node.poll() is None  # the dump does not end the node
+        node.send_signal(signal.SIGINT)
+        assert node.wait(timeout=20) == 0
+        err = node.stderr.read().decode()
+        assert "most recent call first" in err and "in run_node" in err, err
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()

@@ -45,6 +45,10 @@ from nerd_herd_ros.params import flatten
 
 #: processes=multi: longest wall wait for the simulator's topics before the robots start (below its startup_timeout).
 SIM_TOPICS_WAIT = 20.0
+#: processes=multi: wall seconds the node processes get to stop after SIGINT at the end of a run.
+STOP_GRACE = 10.0
+#: Wall seconds a node that did not stop then gets to print its stacks (SIGUSR1), and again after SIGTERM.
+DUMP_WAIT = 2.0
 
 LATCHED = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -364,21 +368,48 @@ class Fleet:
                 self.result.failures.append(f"sim_node exited with code {sim_proc.returncode}")
             self._finish(monitor, time.monotonic() - start)
         finally:
-            for _, p in procs:
-                if p.poll() is None:
-                    p.send_signal(signal.SIGINT)
-            deadline = time.monotonic() + 10.0
-            for name, p in procs:
-                try:
-                    p.wait(timeout=max(0.1, deadline - time.monotonic()))
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    self.result.failures.append(f"{name} did not stop on SIGINT and was killed")
+            self.result.failures.extend(stop_processes(procs))
             shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
             self._stop_recorder()
             executor.remove_node(monitor)
             monitor.destroy_node()
             executor.shutdown()
+
+
+def stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: float = STOP_GRACE) -> list[str]:
+    """Stop node processes as Ctrl-C would; return one failure line per process that needed more than that.
+
+    Every process still running gets SIGINT, and together they get ``grace`` wall seconds to end. One still
+    running then is asked for its Python stacks (SIGUSR1: :func:`~nerd_herd_ros.ros.run.run_node` makes every
+    node print them to stderr, which the fleet's node processes share), given :data:`DUMP_WAIT` s to print
+    them, then SIGTERM and :data:`DUMP_WAIT` s more, then SIGKILL. Every process is reaped.
+    """
+    for _, p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace
+    failures: list[str] = []
+    for name, p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            continue
+        except subprocess.TimeoutExpired:
+            pass
+        how = "was killed"
+        for sig in (signal.SIGUSR1, signal.SIGTERM):
+            p.send_signal(sig)
+            try:
+                p.wait(timeout=DUMP_WAIT)
+                how = f"ended on {sig.name}"
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        else:
+            p.kill()
+            p.wait()
+        failures.append(f"{name} did not stop within {grace:g} s of SIGINT and {how} "
+                        "(its Python stacks, if it printed them, are on stderr)")
+    return failures
 
 
 def make_executor(kind: str) -> Executor:

@@ -6,10 +6,14 @@ built and spun; Ctrl-C and an external shutdown end it quietly; whatever
 happens, the node is destroyed and the context shut down with
 ``try_shutdown``.  Errors the node declares as expected (a bad configuration,
 a rejected file) print one line and give the exit code, never a traceback.
+``kill -USR1 <pid>`` makes a running node print every thread's Python stack
+to stderr (``faulthandler``) and go on: what the fleet does to a node that
+does not stop on SIGINT, before it kills it.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 from collections.abc import Callable, Mapping
@@ -71,6 +75,7 @@ def run_node(
         summary: print the node's ``summary()`` when it ends.
     """
     expected = dict(errors) if errors is not None else {ConfigError: EXIT_CONFIG}
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     if before_destroy is None:
         rclpy.init(args=argv)
     else:
