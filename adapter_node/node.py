@@ -80,7 +80,7 @@ from std_msgs.msg import Bool, UInt8MultiArray
 from nerd_herd_ros import topics
 from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.ros import convert
-from nerd_herd_ros.ros.params import declare_value
+from nerd_herd_ros.ros.params import declare_value, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 
 ARENA_FRAME = "arena"
@@ -264,6 +264,7 @@ class AdapterNode(Node):
         self.dropped_poses = 0
         self.dropped_scans = 0
         self.watchdog_stops = 0
+        self.ignored_parameters = warn_undeclared(self)
         self.get_logger().info(
             f"laser sectors left {self.left} right {self.right} rad, IR range {p['max_range']} m; position from "
             f"{source}; base_cmd_vel as {'TwistStamped' if self.stamped else 'Twist'}")

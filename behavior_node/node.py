@@ -41,7 +41,7 @@ from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN, split_payload
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros import learning_convert as lc
-from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import seconds_reader, to_seconds, to_time
 
@@ -60,6 +60,10 @@ def robot_id_from_namespace(namespace: str) -> int | None:
     """``/robot_7`` -> 7; ``None`` if the namespace is not a robot's."""
     m = _NS_ID.search(namespace.rstrip("/"))
     return int(m.group(1)) if m else None
+
+
+#: The node-level parameters besides BehaviorParams' fields (test_params checks them against the node).
+NODE_PARAMETERS = ("task", "robot_id", "seed", "sensor_timeout", "progress_period")
 
 
 class BehaviorNode(Node):
@@ -124,6 +128,7 @@ class BehaviorNode(Node):
         self._fresh_state()
         self._now = seconds_reader(self.get_clock())
         self.watch = self.create_timer(0.1, self._check_stale)
+        self.ignored_parameters = warn_undeclared(self)
         self.get_logger().info(f"robot {rid}: task {self.task}")
 
     # -- inputs ---------------------------------------------------------------------------------------

@@ -68,7 +68,7 @@ from nerd_herd_ros.learning.space import N_EVENTS
 from nerd_herd_ros.params import ConfigError, leaf_specs
 from nerd_herd_ros.rng import robot_stream
 from nerd_herd_ros.ros import learning_convert as lc
-from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import seconds_reader
 
@@ -170,6 +170,7 @@ class LearnerNode(Node):
         if "\x00" in table_file:
             raise ConfigError(f"table_file: {table_file!r} contains a NUL byte, which no path can hold")
         self.start_fresh: bool = self._param("start_fresh")
+        self.ignored_parameters = warn_undeclared(self)
         self.table_path: Path | None = Path(os.path.expanduser(table_file)).absolute() if table_file else None
 
         self.rng = robot_stream(self.seed, "learners", self.robot_id)

@@ -38,7 +38,7 @@ from nerd_herd_ros.contract import Command, Observation
 from nerd_herd_ros.params import leaf_specs
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert, markers
-from nerd_herd_ros.ros.params import declare, declare_value, read
+from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 from nerd_herd_ros.ros.stamps import to_seconds, to_time
 from nerd_herd_ros.sim.config import SimConfig
@@ -73,6 +73,7 @@ class SimNode(Node):
                                              low=0.0, high=1e9)
         self.gt_rate: float = declare_value(self, "ground_truth_rate", 2.0,
                                             "Rate of ground truth and marker messages, Hz.", low=0.01, high=100.0)
+        self.ignored_parameters = warn_undeclared(self)
         self.cfg = read(self, SimConfig)
         self.sim = Simulator(self.cfg)
         obs = self.sim.reset(self.cfg.seed)  # fails on an unplaceable world before any topic is created

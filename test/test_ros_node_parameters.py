@@ -77,3 +77,64 @@ def test_an_integer_may_stand_for_a_float_and_an_integral_float_for_an_integer(r
         assert node.get_parameter("seed").value == 4.0  # stored as given, used as the integer 4
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize(("kind", "given", "ignored"), [
+    ("sim", {"arena.widht": 9.0, "mode": "free"}, ["arena.widht"]),
+    ("behavior", {"tsak": "forage", "wander.speed": 0.05}, ["tsak"]),
+    ("learner", {"control_rat": 2.0}, ["control_rat"]),
+    ("behavior", {"task": "forage"}, []),
+    # One /**: file serves every node: another node's parameter (a world field, a learner's) is not reported.
+    ("behavior", {"arena.width": 9.0, "strategy": "q_learning", "mode": "free", "tsak": "forage"}, ["tsak"]),
+    ("sim", {"task": "forage", "wander.speed": 0.05, "table_file": ""}, []),
+])
+def test_a_parameter_the_node_does_not_declare_is_logged_and_kept(ros, kind: str, given: dict[str, Any],
+                                                                  ignored: list[str]) -> None:
+    """ROS ignores undeclared parameters; the node names them (a misspelt -p used to vanish without a word)."""
+    node = _node(ros, kind, given)
+    try:
+        assert node.ignored_parameters == ignored
+        for name in set(given) - set(ignored):
+            if node.has_parameter(name):  # its own: taken; another node's: neither taken nor reported
+                assert node.get_parameter(name).value == given[name]
+    finally:
+        node.destroy_node()
+
+
+def test_the_adapter_node_names_undeclared_parameters_too(ros) -> None:
+    from rclpy.parameter import Parameter
+
+    from adapter_node.node import AdapterNode
+
+    node = AdapterNode(parameter_overrides=[Parameter("comand_timeout", value=1.0)])
+    try:
+        assert node.ignored_parameters == ["comand_timeout"]
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize(("unknown", "declared", "text"), [
+    (["tsak"], ["task", "seed"], "tsak (did you mean task?)"),
+    (["arena.widht"], ["arena.width", "arena.height"], "arena.widht (did you mean arena.width?)"),
+    (["zzz"], ["task", "seed"], "zzz"),
+    (["tsak", "sed"], ["task", "seed"], "tsak (did you mean task?), sed (did you mean seed?)"),
+])
+def test_the_ignored_parameters_line_suggests_the_nearest_declared_name(unknown: list[str], declared: list[str],
+                                                                      text: str, ros) -> None:
+    from nerd_herd_ros.ros.params import undeclared_text
+
+    assert undeclared_text(unknown, declared) == text
+
+
+def test_the_behavior_node_parameter_list_is_what_it_declares(ros) -> None:
+    from behavior_node.node import NODE_PARAMETERS
+    from nerd_herd_ros.behaviors.params import BehaviorParams
+    from nerd_herd_ros.params import leaf_specs
+    from nerd_herd_ros.worldfile import RCLPY_PARAMETERS
+
+    node = _node(ros, "behavior", {})
+    try:
+        declared = set(node._parameters)
+    finally:
+        node.destroy_node()
+    assert declared - {s.name for s in leaf_specs(BehaviorParams)} - set(RCLPY_PARAMETERS) == set(NODE_PARAMETERS)

@@ -10,10 +10,18 @@ parameters (:func:`declare_value`) are checked by :func:`check_value`.
 Every parameter is declared read-only: the nodes read their parameters once,
 at start-up, so a later ``ros2 param set`` is refused (with the reason)
 instead of reported as a success that changes nothing.
+
+ROS ignores a parameter given to a node that the node never declares (a
+misspelt ``-p tsak:=forage`` or params-file key); every node ends its start-up
+with :func:`warn_undeclared`, which logs those names once, with the nearest
+declared name, and returns them (the node keeps them as
+``ignored_parameters``).
 """
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -90,3 +98,51 @@ def declare_value(node: Node, name: str, default: Any, description: str, *,
     except Exception as exc:  # rclpy raises several exception types for bad overrides
         raise ConfigError(f"{name}: {exc}") from exc
     return check_value(name, value, default, low, high, choices)
+
+
+def undeclared_text(unknown: Iterable[str], declared: Iterable[str]) -> str:
+    """One line naming the ignored parameters, each with the nearest declared name if one is close."""
+    known = sorted(declared)
+    parts = []
+    for name in unknown:
+        close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+        parts.append(f"{name} (did you mean {close[0]}?)" if close else name)
+    return ", ".join(parts)
+
+
+def package_parameter_names() -> frozenset[str]:
+    """Every parameter some node of this package declares: one ``/**:`` params file may serve them all."""
+    from adapter_node.node import PARAMETERS as ADAPTER
+    from behavior_node.node import NODE_PARAMETERS as BEHAVIOR
+    from learner_node.node import NODE_PARAMETERS as LEARNER
+    from nerd_herd_ros.behaviors.params import BehaviorParams
+    from nerd_herd_ros.learning import LearnerParams
+    from nerd_herd_ros.sim.config import SimConfig
+    from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM
+
+    names = {*ADAPTER, *BEHAVIOR, *LEARNER, *SIM}
+    for cls in (SimConfig, BehaviorParams, LearnerParams):
+        names.update(spec.name for spec in leaf_specs(cls))
+    return frozenset(names)
+
+
+def warn_undeclared(node: Node) -> list[str]:
+    """Log (once, as a warning) the parameters given to ``node`` that no node of this package declares.
+
+    Returns their names.  Call it after the node has declared every
+    parameter.  The overrides are what rclpy collected from ``--params-file``,
+    ``-p`` and ``parameter_overrides``; a name another node of the package
+    declares (a world parameter in the ``/**:`` file a launch gives every
+    node) is not reported.
+    """
+    overrides = getattr(node, "_parameter_overrides", {})
+    undeclared = [name for name in overrides if not node.has_parameter(name)]
+    if not undeclared:
+        return []
+    siblings = package_parameter_names()
+    unknown = sorted(name for name in undeclared if name not in siblings)
+    if unknown:
+        declared = node.get_parameters_by_prefix("").keys()
+        node.get_logger().warning(
+            f"ignoring {len(unknown)} parameter(s) this node does not declare: {undeclared_text(unknown, declared)}")
+    return unknown
