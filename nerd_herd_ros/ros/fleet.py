@@ -47,6 +47,9 @@ from nerd_herd_ros.params import flatten
 SIM_TOPICS_WAIT = 20.0
 #: processes=multi: wall seconds the node processes get to stop after SIGINT at the end of a run.
 STOP_GRACE = 10.0
+#: After the last tick: the wall seconds without a message that end the drain, and its longest wall time.
+DRAIN_QUIET = 0.25
+DRAIN_LONGEST = 5.0
 #: Wall seconds a node that did not stop then gets to print its stacks (SIGUSR1), and again after SIGTERM.
 DUMP_WAIT = 2.0
 
@@ -109,6 +112,8 @@ class FleetMonitor(Node):
         self.status: dict[str, str] = {}
         self.current = [""] * n
         self.time_in: dict[str, float] = defaultdict(float)
+        #: Messages this monitor received (clock, status, behavior): what the drain after a run watches.
+        self.received = 0
         self._last_t = 0.0
         self._clock_sub = self.create_subscription(Clock, topics.CLOCK, self._on_clock, 10)
         self._status_sub = self.create_subscription(DiagnosticArray, topics.GT_STATUS, self._on_status, 10)
@@ -121,6 +126,7 @@ class FleetMonitor(Node):
         return self._clock_sub.get_publisher_count() > 0 and self._status_sub.get_publisher_count() > 0
 
     def _on_clock(self, msg: Clock) -> None:
+        self.received += 1
         t = msg.clock.sec + msg.clock.nanosec * 1e-9
         dt = t - self._last_t
         if dt > 0:
@@ -133,10 +139,12 @@ class FleetMonitor(Node):
                 self.first = self.last
 
     def _on_status(self, msg: DiagnosticArray) -> None:
+        self.received += 1
         for st in msg.status:
             self.status.update({kv.key: kv.value for kv in st.values})
 
     def _on_behavior(self, i: int, msg: String) -> None:
+        self.received += 1
         self.current[i] = msg.data
 
 
@@ -188,6 +196,8 @@ class Fleet:
         self.progress = progress
         self.table_dir = table_dir or tempfile.mkdtemp(prefix="nerd_herd_tables_")
         self.result = FleetResult()
+        #: Wall seconds the drain after the last tick took (see :meth:`_drain`).
+        self.drain_time = 0.0
         self.recorder: Any = None
 
     # -- recording ------------------------------------------------------------------------------------
@@ -277,9 +287,7 @@ class Fleet:
                         _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
                 # Let the last status and behavior messages arrive.
                 sim.publish_status_now()
-                end = time.monotonic() + 0.3
-                while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.02)
+                self._drain(executor, monitor, minimum=0.3)
             except KeyboardInterrupt:
                 self.result.interrupted = True
             if self.progress:
@@ -296,6 +304,30 @@ class Fleet:
                     executor.remove_node(node)
                     node.destroy_node()
                 executor.shutdown()
+
+    def _drain(self, executor: Executor, monitor: FleetMonitor, minimum: float) -> None:
+        """After the simulator's last tick: spin until the messages still in flight have arrived.
+
+        At least ``minimum`` wall seconds, then until neither the monitor nor the recorder has received a
+        message for :data:`DRAIN_QUIET` s, at most :data:`DRAIN_LONGEST` s: on a busy machine the last
+        ticks' messages can take longer than a fixed grace to reach this process, and would be missing
+        from the bag.
+        """
+        def arrivals() -> int:
+            rec = sum(self.recorder.counts.values()) if self.recorder is not None else 0
+            return monitor.received + rec
+
+        start = last = time.monotonic()
+        seen = arrivals()
+        while True:
+            executor.spin_once(timeout_sec=0.02)
+            now = time.monotonic()
+            count = arrivals()
+            if count != seen:
+                seen, last = count, now
+            if now - start >= DRAIN_LONGEST or (now - start >= minimum and now - last >= DRAIN_QUIET):
+                self.drain_time = now - start
+                return
 
     def _await_topics(self, executor: Executor, monitor: FleetMonitor, sim_proc: subprocess.Popen[bytes],
                       n: int) -> None:
@@ -356,9 +388,7 @@ class Fleet:
                     if self.progress and now - last_bar > 0.5:
                         _progress(monitor.t, ff.fleet.duration, now - start)
                         last_bar = now
-                end = time.monotonic() + 0.5
-                while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.02)
+                self._drain(executor, monitor, minimum=0.5)
             except KeyboardInterrupt:
                 self.result.interrupted = True
             if self.progress:
