@@ -182,30 +182,3 @@ def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkey
     err = stubborn.stderr.read().decode()
     assert ("in stuck_in_shutdown" in err) == (dumps == "dumps"), err
 
-
-def test_every_node_prints_its_stacks_on_sigusr1_and_still_stops_on_sigint(ros) -> None:
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    env = dict(os.environ)
-    node = subprocess.Popen([sys.executable, "-m", "behavior_node.node", "--ros-args", "-r", "__ns:=/robot_0"],
-                            env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
-    try:
-        assert node.stderr is not None
-        line = node.stderr.readline().decode()  # its start-up line: the node is spinning
-        assert "behavior_node" in line, line
-        node.send_signal(signal.SIGUSR1)
-        time.sleep(1.0)
-        assert node.poll() is None  # the dump does not end the node
-        node.send_signal(signal.SIGINT)
-        assert node.wait(timeout=20) == 0
-        err = node.stderr.read().decode()
-        assert "most recent call first" in err and "in run_node" in err, err
-    finally:
-        if node.poll() is None:
-            node.kill()
-            node.wait()

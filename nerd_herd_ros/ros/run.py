@@ -6,6 +6,15 @@ built and spun; Ctrl-C and an external shutdown end it quietly; whatever
 happens, the node is destroyed and the context shut down with
 ``try_shutdown``.  Errors the node declares as expected (a bad configuration,
 a rejected file) print one line and give the exit code, never a traceback.
+
+Signals: SIGINT and SIGTERM raise ``KeyboardInterrupt`` in the main thread
+and nothing else happens on them (rclpy's own handlers are not installed).
+rclpy's handlers would also shut the context down from a thread of their
+own while the main thread, woken by the same signal, destroys the node: two
+threads tearing down one node at once.  The spin must still wake at once
+even when no timer or message is due (a node on simulated time whose
+``/clock`` has stopped waits with no timeout), so :class:`SignalWaker`
+triggers a guard condition of the node from Python's signal wakeup fd.
 ``kill -USR1 <pid>`` makes a running node print every thread's Python stack
 to stderr (``faulthandler``) and go on: what the fleet does to a node that
 does not stop on SIGINT, before it kills it.
@@ -14,8 +23,10 @@ does not stop on SIGINT, before it kills it.
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Mapping
 from typing import TypeVar
 
@@ -49,6 +60,46 @@ def user_args(name: str, argv: list[str]) -> list[str]:
         raise SystemExit(EXIT_CONFIG) from None
 
 
+class SignalWaker:
+    """Wakes ``node``'s executor when a signal arrives, so Python's handler runs in the main thread at once.
+
+    Python's C-level signal handler writes the signal number to the wakeup fd
+    (:func:`signal.set_wakeup_fd`); a daemon thread reads it and triggers a
+    guard condition of the node, which ends the executor's wait; the main
+    thread then runs the Python handler (``KeyboardInterrupt``).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._read, self._write = os.pipe()
+        os.set_blocking(self._write, False)
+        self._previous = signal.set_wakeup_fd(self._write, warn_on_full_buffer=False)
+        self._gc = node.create_guard_condition(lambda: None)
+        self.wakeups = 0
+        self._thread = threading.Thread(target=self._run, name="signal_waker", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            try:
+                data = os.read(self._read, 64)
+            except OSError:
+                return
+            if not data:  # the write end closed: the node is going away
+                return
+            self.wakeups += 1
+            try:
+                self._gc.trigger()
+            except Exception:  # the guard condition was destroyed with the node
+                return
+
+    def close(self) -> None:
+        """Restore the previous wakeup fd and end the thread (before the node is destroyed)."""
+        signal.set_wakeup_fd(self._previous)
+        os.close(self._write)
+        self._thread.join(timeout=1.0)
+        os.close(self._read)
+
+
 def run_node(
     name: str,
     argv: list[str],
@@ -70,21 +121,21 @@ def run_node(
             prints as "invalid configuration", others as their message.
             Defaults to ``{ConfigError: EXIT_CONFIG}``.
         before_destroy: called with the node before it is destroyed (e.g. stop the base), with the context
-            still up: SIGINT and SIGTERM then end the spin as a KeyboardInterrupt instead of through rclpy's
-            signal handler, which shuts the context down first (nothing could be published any more).
+            still up (a signal does not shut it down, see the module docstring).
         summary: print the node's ``summary()`` when it ends.
     """
     expected = dict(errors) if errors is not None else {ConfigError: EXIT_CONFIG}
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    if before_destroy is None:
-        rclpy.init(args=argv)
-    else:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    # Also when started ignoring SIGINT (a background job): Ctrl-C and the fleet stop nodes with SIGINT.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     node: N | None = None
+    waker: SignalWaker | None = None
     code = 0
     try:
         node = make()
+        waker = SignalWaker(node)
         spin(node)
     except tuple(expected) as exc:
         code = next(c for kind, c in expected.items() if isinstance(exc, kind))
@@ -93,6 +144,8 @@ def run_node(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if waker is not None:
+            waker.close()
         if node is not None:
             if before_destroy is not None:
                 before_destroy(node)

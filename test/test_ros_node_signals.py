@@ -1,0 +1,71 @@
+"""How a node executable ends on a signal (nerd_herd_ros.ros.run): SIGINT and SIGTERM stop it at once with
+exit 0, even while its spin has nothing to wake it (simulated time with no /clock); SIGUSR1 prints its
+stacks and does not stop it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+
+def _start(*ros_args: str) -> subprocess.Popen[bytes]:
+    node = subprocess.Popen([sys.executable, "-m", "behavior_node.node", "--ros-args", "-r", "__ns:=/robot_0",
+                             *ros_args], env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert node.stderr is not None
+    line = node.stderr.readline().decode()  # its start-up line: the node is spinning
+    assert "behavior_node" in line, line
+    return node
+
+
+def _stop(node: subprocess.Popen[bytes]) -> str:
+    assert node.stderr is not None
+    try:
+        node.wait(timeout=20)
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()
+    return node.stderr.read().decode()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sim_time", [False, True], ids=["wall_time", "sim_time_without_clock"])
+def test_a_signal_stops_a_node_at_once_even_with_nothing_due(ros, sig: signal.Signals, sim_time: bool) -> None:
+    """On simulated time with no /clock the node's timers never come due and its spin waits without a
+    timeout: only the signal can wake it (rclpy's own handlers are off, see nerd_herd_ros.ros.run)."""
+    node = _start("-p", f"use_sim_time:={str(sim_time).lower()}")
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    node.send_signal(sig)
+    err = _stop(node)
+    assert node.returncode == 0, err
+    assert time.monotonic() - t0 < 5.0
+    assert "Traceback" not in err, err
+
+
+def test_a_node_started_ignoring_sigint_still_stops_on_it(ros) -> None:
+    """A background job starts with SIGINT ignored; Ctrl-C and the fleet stop nodes with SIGINT all the same."""
+    node = subprocess.Popen([sys.executable, "-m", "behavior_node.node", "--ros-args", "-r", "__ns:=/robot_0"],
+                            env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert node.stderr is not None
+    assert "behavior_node" in node.stderr.readline().decode()
+    node.send_signal(signal.SIGINT)
+    err = _stop(node)
+    assert node.returncode == 0, err
+
+
+def test_every_node_prints_its_stacks_on_sigusr1_and_still_stops_on_sigint(ros) -> None:
+    node = _start()
+    node.send_signal(signal.SIGUSR1)
+    time.sleep(1.0)
+    assert node.poll() is None  # the dump does not end the node
+    node.send_signal(signal.SIGINT)
+    err = _stop(node)
+    assert node.returncode == 0, err
+    assert "most recent call first" in err and "in run_node" in err, err
