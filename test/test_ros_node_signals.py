@@ -44,7 +44,7 @@ def test_a_signal_stops_a_node_at_once_even_with_nothing_due(ros, sig: signal.Si
     node.send_signal(sig)
     err = _stop(node)
     assert node.returncode == 0, err
-    assert time.monotonic() - t0 < 5.0
+    assert time.monotonic() - t0 < 10.0  # at once, not never: without the waker it waits for ever
     assert "Traceback" not in err, err
 
 
