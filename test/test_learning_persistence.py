@@ -27,6 +27,7 @@ from nerd_herd_ros.learning.persistence import (
     quarantine,
     restore_or_quarantine,
     save_robot,
+    write_snapshot,
 )
 from nerd_herd_ros.learning.space import E_BW, E_GD, E_P, N_EVENTS
 
@@ -261,3 +262,31 @@ def test_restore_checks_the_snapshot() -> None:
         learner.restore(0, bad)
     with pytest.raises(ValueError, match="finite"):
         encode(bad)
+
+
+def _snap_with(**change: object) -> RobotSnapshot:
+    snap = trained("progress", 1).snapshot(0)
+    fields = {"strategy": snap.strategy, "table": snap.table, "selections": snap.selections, "visits": snap.visits}
+    fields.update(change)
+    return RobotSnapshot(**fields)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"strategy": "sarsa"}, "unknown strategy"),
+    ({"visits": -np.ones(16, dtype=np.int64)}, "negative counts"),
+    ({"selections": np.zeros((16, 3), dtype=np.int64)}, "selections: expected shape"),
+    ({"visits": np.zeros(15, dtype=np.int64)}, "visits: expected shape"),
+])
+def test_encode_refuses_what_decode_would_refuse(change: dict[str, object], message: str) -> None:
+    """Never write a table file that cannot be read back (it would be quarantined at the next start)."""
+    with pytest.raises(ValueError, match=message):
+        encode(_snap_with(**change))
+
+
+def test_a_refused_snapshot_leaves_the_saved_file_alone(tmp_path) -> None:
+    path = tmp_path / "t.json"
+    write_snapshot(path, _snap_with())
+    before = path.read_bytes()
+    with pytest.raises(ValueError):
+        write_snapshot(path, _snap_with(strategy="sarsa"))
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["t.json"]

@@ -81,7 +81,12 @@ def _canonical(payload: Any) -> bytes:
 
 
 def encode(snap: RobotSnapshot) -> bytes:
-    """The file contents for ``snap``."""
+    """The file contents for ``snap``; ``ValueError`` for a snapshot :func:`decode` would refuse.
+
+    The contents are decoded again before they are returned, so nothing is
+    ever written that cannot be read back (an unknown strategy, negative or
+    misshapen counts).
+    """
     table = np.asarray(snap.table, dtype=np.float64)
     if table.shape != (N_CONDITIONS, N_BEHAVIORS) or not np.isfinite(table).all():
         raise ValueError(f"snapshot table must be finite and ({N_CONDITIONS}, {N_BEHAVIORS})")
@@ -99,7 +104,12 @@ def encode(snap: RobotSnapshot) -> bytes:
         "payload": payload,
         "sha256": hashlib.sha256(_canonical(payload)).hexdigest(),
     }
-    return (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode("utf-8")
+    data = (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode("utf-8")
+    try:
+        decode(data)
+    except LearnerFileError as exc:
+        raise ValueError(f"snapshot would not read back: {exc}") from exc
+    return data
 
 
 def _reject_constant(name: str) -> float:
