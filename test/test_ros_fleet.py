@@ -182,3 +182,43 @@ def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkey
     err = stubborn.stderr.read().decode()
     assert ("in stuck_in_shutdown" in err) == (dumps == "dumps"), err
 
+
+
+@pytest.mark.parametrize("processes", ["one", "multi"])
+@pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
+def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, sig: str, code: int) -> None:
+    """SIGTERM (or Ctrl-C) to `nerd_herd fleet`: the nodes stop, the learners save their tables, the summary is
+    printed, no traceback, no node process left; exit 143 (130). SIGTERM used to end a multi-process fleet
+    with an ExternalShutdownException traceback, exit 1."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "nerd_herd_ros.cli", "fleet", "--robots", "2", "--duration", "3600",
+           "--task", "learned", "--learners", "yes", "--processes", processes, "--mode", "free",
+           "--real-time-factor", "1", "--quiet"]
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    started = 0
+    deadline = time.monotonic() + 60
+    while started < 2 and time.monotonic() < deadline:  # both behavior nodes up: the run is under way
+        line = proc.stderr.readline()
+        if not line:
+            break
+        started += "behavior_node]: robot" in line
+    assert started == 2
+    time.sleep(1.0)
+    proc.send_signal(getattr(signal, sig))
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == code, err
+    assert "Traceback" not in err, err
+    assert "simulated" in out
+    saved = sorted(p.name for p in tmp_path.glob("nerd_herd_tables_*/*.json"))
+    assert saved == ["robot_0_learner.json", "robot_1_learner.json"], (saved, err)

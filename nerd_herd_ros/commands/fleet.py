@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
+from types import FrameType
 
 from nerd_herd_ros.fleet import FleetConfig, load_fleet
 from nerd_herd_ros.params import leaf_specs
@@ -28,16 +31,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+class FleetTerminated(KeyboardInterrupt):
+    """SIGTERM during a fleet run: it unwinds like Ctrl-C (the nodes stop, the learners save, the bag is
+    closed, the summary printed) and the command exits 143."""
+
+    exit_code = 143
+
+
 def run(args: argparse.Namespace) -> int:
     from nerd_herd_ros.ros.fleet import Fleet
 
     overrides = {spec.name: getattr(args, spec.name) for spec in leaf_specs(FleetConfig)}
     ff = load_fleet(args.config, overrides)
-    result = Fleet(ff, progress=not args.quiet).run()
+    terminated = False
+
+    def on_term(signum: int, frame: FrameType | None) -> None:
+        nonlocal terminated
+        terminated = True
+        raise FleetTerminated()
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_term) if main_thread else None
+    try:
+        result = Fleet(ff, progress=not args.quiet).run()
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     print(result.text())
     if ff.fleet.picture and result.bag:
         draw_picture(result.bag, ff.fleet.picture)
-    return 1 if result.failures else (130 if result.interrupted else 0)
+    if result.failures:
+        return 1
+    if result.interrupted:
+        return FleetTerminated.exit_code if terminated else 130
+    return 0
 
 
 def draw_picture(bag: str, picture: str) -> None:

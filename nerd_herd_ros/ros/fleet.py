@@ -31,10 +31,11 @@ from typing import Any
 
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
@@ -222,7 +223,10 @@ class Fleet:
 
         own_context = not rclpy.ok()
         if own_context:
-            rclpy.init()
+            # No rclpy signal handlers: they would shut the context down (ExternalShutdownException) while
+            # the nodes still have to stop and save; Ctrl-C (and SIGTERM, see commands/fleet.py) raise
+            # KeyboardInterrupt in this thread instead, and the loops below wake at least every 0.5 s.
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         if self.ff.with_learners:
             self.result.tables = self.table_dir
         try:
@@ -288,7 +292,7 @@ class Fleet:
                 # Let the last status and behavior messages arrive.
                 sim.publish_status_now()
                 self._drain(executor, monitor, minimum=0.3)
-            except KeyboardInterrupt:
+            except (KeyboardInterrupt, ExternalShutdownException):
                 self.result.interrupted = True
             if self.progress:
                 _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
@@ -389,7 +393,7 @@ class Fleet:
                         _progress(monitor.t, ff.fleet.duration, now - start)
                         last_bar = now
                 self._drain(executor, monitor, minimum=0.5)
-            except KeyboardInterrupt:
+            except (KeyboardInterrupt, ExternalShutdownException):
                 self.result.interrupted = True
             if self.progress:
                 _progress(monitor.t, ff.fleet.duration, time.monotonic() - start)
