@@ -206,3 +206,22 @@ def test_foraging_section_with_one_trial_at_the_thesis_sizes_prints_no_nan(tmp_p
     text = (r.out_dir / "section.md").read_text()
     assert "**About two thirds in 15 minutes**" in text
     assert "nan" not in text and "one trial: no spread or CI" in text
+
+
+@pytest.mark.parametrize(("duration", "docked"), [(2.0, True), (0.2, False)])
+def test_a_group_docked_just_before_the_cap_counts(duration: float, docked: bool) -> None:
+    """Robots parked from the start with a cap shorter than the hold: their docked period began by the cap,
+    so the trial runs on to see it out (it used to need the whole hold inside the cap); a period that begins
+    after the cap does not count."""
+    from nerd_herd_ros.experiments.docking import DEFAULT_OPTIONS, run_dock_trial
+
+    config = {**DEFAULT_OPTIONS, "robots": 2, "duration": duration, "hold": 5.0, "sample": 0.5}
+    edge = float(config["edge_y"])
+    poses = np.array([[1.0, edge - 0.17, math.pi / 2], [3.0, edge - 0.17, math.pi / 2]])
+    row = run_dock_trial(config, seed=1, poses=poses)
+    assert row["docked"] is docked
+    if docked:
+        assert 0.0 < row["dock_s"] <= duration
+        assert row["sim_s"] <= duration + 5.0 + 1e-9
+    else:
+        assert row["sim_s"] <= duration + 0.5 + 1e-9

@@ -13,7 +13,9 @@ One trial
     not fallen, its centre is within ``parked_band`` of the edge and it is
     still (speed below 1 cm/s); the group is *docked* when every robot has
     been parked for ``hold`` s without interruption -- the trial stops then.
-    Docking time is the moment that uninterrupted period began.
+    Docking time is the moment that uninterrupted period began; it must begin
+    by ``duration`` (the cap), so a trial runs on for up to ``hold`` s past the
+    cap to see out a period that began just before it.
 
 Also (section 5.2.3: "insensitive ... to the number of robots, and to their
 avoidance strategies"): the largest group with other robot-avoidance
@@ -91,7 +93,10 @@ def run_dock_trial(config: dict[str, Any], seed: int, poses: np.ndarray | None =
         obs = c5.place(sim, poses)
     dt = cfg.dt
     every = max(1, int(round(float(config["sample"]) / dt)))
-    ticks = int(round(float(config["duration"]) / dt))
+    cap = float(config["duration"])
+    # A period that begins by the cap may end up to ``hold`` s after it (else a group docked at cap - 1 s
+    # would count as failed): run on that long, but only while such a period is under way.
+    ticks = int(round((cap + float(config["hold"])) / dt))
     edge = float(config["edge_y"])
     band = float(config["parked_band"])
     need = max(1, int(round(float(config["hold"]) / (every * dt))))
@@ -108,11 +113,16 @@ def run_dock_trial(config: dict[str, Any], seed: int, poses: np.ndarray | None =
         first_parked[parked & np.isnan(first_parked)] = gt.t
         if parked.all():
             streak += 1
+            began = float(gt.t) - (streak - 1) * every * dt
+            if began > cap + 1e-9:
+                break  # a period that began after the cap does not count
             if streak >= need:
-                docked = float(gt.t) - (need - 1) * every * dt
+                docked = began
                 break
         else:
             streak = 0
+            if gt.t >= cap - 1e-9:
+                break  # past the cap, and no period under way that began by it
     gt = sim.ground_truth()
     speed = np.hypot(gt.velocities[:, 0], gt.velocities[:, 1])
     parked = (~gt.fallen) & (gt.poses[:, 1] > edge - band) & (speed < 0.01)
@@ -229,7 +239,8 @@ def analyse(exp: Experiment, rows: list[dict[str, Any]], protocol: Protocol, out
         f"(the strip beyond is a drop-off the down-pointing IRs detect); robots start at random on the floor and "
         f"run the `dock` task. *Docked*: every robot, by ground truth, not fallen, centre within "
         f"{o['parked_band']:g} m of the edge and still (< 1 cm/s), for {o['hold']:g} s without interruption; the "
-        f"time is when that period began. Cap {cap:g} s.",
+        f"time is when that period began, which must be by the cap of {cap:g} s (a trial runs on up to "
+        f"{o['hold']:g} s past the cap to see such a period out).",
         "",
         f"![docking]({FIGDIR}docking.png)",
         "",
