@@ -34,7 +34,7 @@ from std_msgs.msg import UInt8MultiArray
 from nerd_herd_ros import topics
 from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert
-from nerd_herd_ros.ros.params import declare_value
+from nerd_herd_ros.ros.params import declare_value, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 
 QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -69,6 +69,7 @@ class RadioRelay(Node):
         self.forwarded = 0
         self.out_of_range = 0
         self.rejected = 0
+        self.ignored_parameters = warn_undeclared(self)
         self.get_logger().info(f"relaying radio/tx -> radio/rx for {self.n} robots, range "
                                f"{self.range if self.range > 0 else 'unlimited'} m")
 

@@ -22,7 +22,6 @@ import time
 from functools import partial
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Pose, PoseArray, TwistStamped
 from rclpy.node import Node
@@ -342,11 +341,7 @@ def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
     parse_args(user_args("sim_node", argv))
 
-    def spin(node: SimNode) -> None:
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-
-    return run_node("sim_node", argv, SimNode, spin=spin)
+    return run_node("sim_node", argv, SimNode, done=lambda node: node.done)
 
 
 if __name__ == "__main__":

@@ -184,12 +184,15 @@ def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkey
 
 
 
-@pytest.mark.parametrize("processes", ["one", "multi"])
+@pytest.mark.parametrize("processes, target", [("one", "pid"), ("multi", "pid"), ("multi", "group")])
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
-def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, sig: str, code: int) -> None:
+def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, target: str, sig: str,
+                                                  code: int) -> None:
     """SIGTERM (or Ctrl-C) to `nerd_herd fleet`: the nodes stop, the learners save their tables, the summary is
     printed, no traceback, no node process left; exit 143 (130). SIGTERM used to end a multi-process fleet
-    with an ExternalShutdownException traceback, exit 1."""
+    with an ExternalShutdownException traceback, exit 1. target "group" is a terminal's Ctrl-C: every node gets
+    the signal and then the fleet's own SIGINT a moment later, in the middle of its teardown (which used to
+    be cut short: tracebacks, sometimes no table saved)."""
     import os
     import signal
     import subprocess
@@ -200,7 +203,8 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
            "--task", "learned", "--learners", "yes", "--processes", processes, "--mode", "free",
            "--real-time-factor", "1", "--quiet"]
     env = dict(os.environ, TMPDIR=str(tmp_path))
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     assert proc.stderr is not None
     started = 0
     deadline = time.monotonic() + 60
@@ -211,14 +215,49 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
         started += "behavior_node]: robot" in line
     assert started == 2
     time.sleep(1.0)
-    proc.send_signal(getattr(signal, sig))
+    if target == "group":
+        os.killpg(proc.pid, getattr(signal, sig))
+    else:
+        proc.send_signal(getattr(signal, sig))
     try:
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):  # nothing of the fleet's session is left
+        os.killpg(proc.pid, 0)
     assert proc.returncode == code, err
     assert "Traceback" not in err, err
     assert "simulated" in out
     saved = sorted(p.name for p in tmp_path.glob("nerd_herd_tables_*/*.json"))
     assert saved == ["robot_0_learner.json", "robot_1_learner.json"], (saved, err)
+
+
+def test_a_second_signal_does_not_cut_the_fleets_stop_short(ros) -> None:
+    """While the fleet stops its node processes, one more SIGINT is counted, not raised: every process is
+    still stopped and reaped (it used to escape stop_processes and leave the node running); a second aborts."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    from nerd_herd_ros.ros import fleet
+
+    stubborn = subprocess.Popen([sys.executable, "-c", STUBBORN, "silent", "obeys-term"], stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL)
+    assert stubborn.stdout is not None and stubborn.stdout.readline() == b"ready\n"
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with fleet.shielded_from_signals():
+            failures = fleet.stop_processes([("robot_0/behavior_node", stubborn)], grace=1.0)
+    finally:
+        timer.cancel()
+    assert stubborn.returncode is not None and len(failures) == 1
+    with fleet.shielded_from_signals(), pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)  # counted
+        os.kill(os.getpid(), signal.SIGINT)  # aborts
+        time.sleep(0.5)

@@ -101,12 +101,17 @@ def test_a_parameter_the_node_does_not_declare_is_logged_and_kept(ros, kind: str
         node.destroy_node()
 
 
-def test_the_adapter_node_names_undeclared_parameters_too(ros) -> None:
+@pytest.mark.parametrize("kind", ["adapter", "radio_relay"])
+def test_the_adapter_and_the_relay_name_undeclared_parameters_too(ros, kind: str) -> None:
     from rclpy.parameter import Parameter
 
     from adapter_node.node import AdapterNode
+    from adapter_node.radio_relay import RadioRelay
 
-    node = AdapterNode(parameter_overrides=[Parameter("comand_timeout", value=1.0)])
+    make = AdapterNode if kind == "adapter" else RadioRelay
+    # A behavior node's parameter and the relay's own are not reported by the other (one /**: file).
+    node = make(parameter_overrides=[Parameter("comand_timeout", value=1.0), Parameter("task", value="forage"),
+                                     Parameter("position_timeout", value=5.0)])
     try:
         assert node.ignored_parameters == ["comand_timeout"]
     finally:

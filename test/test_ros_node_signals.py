@@ -69,3 +69,37 @@ def test_every_node_prints_its_stacks_on_sigusr1_and_still_stops_on_sigint(ros) 
     err = _stop(node)
     assert node.returncode == 0, err
     assert "most recent call first" in err and "in run_node" in err, err
+
+
+@pytest.mark.parametrize("second", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_second_signal_does_not_cut_the_teardown_short(ros, tmp_path, second: signal.Signals) -> None:
+    """A learner_node that gets a second signal 2 ms after the first still saves its table and exits 0 (the
+    second used to raise KeyboardInterrupt inside destroy_node: exit -2, a traceback, no table file)."""
+    table = tmp_path / "robot_0_learner.json"
+    node = subprocess.Popen([sys.executable, "-m", "learner_node.node", "--ros-args", "-r", "__ns:=/robot_0",
+                             "-p", f"table_file:={table}"], env=dict(os.environ), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    assert node.stderr is not None
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:  # up: its start-up line names the table file
+        line = node.stderr.readline().decode()
+        if not line or "strategy" in line:
+            break
+    node.send_signal(signal.SIGINT)
+    time.sleep(0.002)
+    node.send_signal(second)
+    err = _stop(node)
+    assert node.returncode == 0, err
+    assert "Traceback" not in err, err
+    assert table.exists(), err
+
+
+def test_the_third_signal_aborts_a_teardown_that_hangs(ros) -> None:
+    from nerd_herd_ros.ros.run import StopRequest
+
+    stop = StopRequest()
+    stop(signal.SIGINT, None)
+    assert stop.requested
+    stop(signal.SIGTERM, None)  # the second: still only a request
+    with pytest.raises(KeyboardInterrupt):
+        stop(signal.SIGINT, None)

@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = Fleet(ff, progress=not args.quiet).run()
     finally:
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
+        if main_thread:  # None: a handler not installed from Python (restore the default action)
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
     print(result.text())
     if ff.fleet.picture and result.bag:
         draw_picture(result.bag, ff.fleet.picture)

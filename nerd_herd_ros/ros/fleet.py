@@ -17,14 +17,17 @@ Ctrl-C stops everything cleanly; a node process that dies is reported.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +46,7 @@ from nerd_herd_ros import topics
 from nerd_herd_ros.fleet import FleetFile
 from nerd_herd_ros.headless import behavior_time_lines
 from nerd_herd_ros.params import flatten
+from nerd_herd_ros.ros.run import StopRequest
 
 #: processes=multi: longest wall wait for the simulator's topics before the robots start (below its startup_timeout).
 SIM_TOPICS_WAIT = 20.0
@@ -301,13 +305,14 @@ class Fleet:
             monitor.t = sim.sim.t
             self.result.sim_time = sim.sim.t
         finally:
-            try:
-                self._stop_recorder()
-            finally:  # a recorder that fails to close must not keep the learners from saving their tables
-                for node in [*nodes, monitor]:
-                    executor.remove_node(node)
-                    node.destroy_node()
-                executor.shutdown()
+            with shielded_from_signals():
+                try:
+                    self._stop_recorder()
+                finally:  # a recorder that fails to close must not keep the learners from saving their tables
+                    for node in [*nodes, monitor]:
+                        executor.remove_node(node)
+                        node.destroy_node()
+                    executor.shutdown()
 
     def _drain(self, executor: Executor, monitor: FleetMonitor, minimum: float) -> None:
         """After the simulator's last tick: spin until the messages still in flight have arrived.
@@ -402,12 +407,34 @@ class Fleet:
                 self.result.failures.append(f"sim_node exited with code {sim_proc.returncode}")
             self._finish(monitor, time.monotonic() - start)
         finally:
-            self.result.failures.extend(stop_processes(procs))
-            shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
-            self._stop_recorder()
-            executor.remove_node(monitor)
-            monitor.destroy_node()
-            executor.shutdown()
+            with shielded_from_signals():
+                self.result.failures.extend(stop_processes(procs))
+                shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
+                self._stop_recorder()
+                executor.remove_node(monitor)
+                monitor.destroy_node()
+                executor.shutdown()
+
+
+@contextlib.contextmanager
+def shielded_from_signals() -> Iterator[None]:
+    """While the fleet stops its nodes and closes the bag, SIGINT and SIGTERM do not interrupt it.
+
+    The first is only counted (a terminal's Ctrl-C that ended the run is often followed by a second one);
+    the second raises ``KeyboardInterrupt`` (:class:`~nerd_herd_ros.ros.run.StopRequest`), for a stop that
+    hangs. Outside the main thread it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    stop = StopRequest()
+    stop.ABORT = 2
+    previous = signal.signal(signal.SIGINT, stop), signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
 def stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: float = STOP_GRACE) -> list[str]:

@@ -113,6 +113,7 @@ def undeclared_text(unknown: Iterable[str], declared: Iterable[str]) -> str:
 def package_parameter_names() -> frozenset[str]:
     """Every parameter some node of this package declares: one ``/**:`` params file may serve them all."""
     from adapter_node.node import PARAMETERS as ADAPTER
+    from adapter_node.radio_relay import PARAMETERS as RELAY
     from behavior_node.node import NODE_PARAMETERS as BEHAVIOR
     from learner_node.node import NODE_PARAMETERS as LEARNER
     from nerd_herd_ros.behaviors.params import BehaviorParams
@@ -120,7 +121,7 @@ def package_parameter_names() -> frozenset[str]:
     from nerd_herd_ros.sim.config import SimConfig
     from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM
 
-    names = {*ADAPTER, *BEHAVIOR, *LEARNER, *SIM}
+    names = {*ADAPTER, *RELAY, *BEHAVIOR, *LEARNER, *SIM}
     for cls in (SimConfig, BehaviorParams, LearnerParams):
         names.update(spec.name for spec in leaf_specs(cls))
     return frozenset(names)

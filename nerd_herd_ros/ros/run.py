@@ -7,14 +7,20 @@ happens, the node is destroyed and the context shut down with
 ``try_shutdown``.  Errors the node declares as expected (a bad configuration,
 a rejected file) print one line and give the exit code, never a traceback.
 
-Signals: SIGINT and SIGTERM raise ``KeyboardInterrupt`` in the main thread
-and nothing else happens on them (rclpy's own handlers are not installed).
-rclpy's handlers would also shut the context down from a thread of their
-own while the main thread, woken by the same signal, destroys the node: two
-threads tearing down one node at once.  The spin must still wake at once
-even when no timer or message is due (a node on simulated time whose
-``/clock`` has stopped waits with no timeout), so :class:`SignalWaker`
-triggers a guard condition of the node from Python's signal wakeup fd.
+Signals: SIGINT and SIGTERM request a stop (:class:`StopRequest`); they
+raise nothing in the code that happens to run, so a callback is never cut in
+half (a learner between building a fresh learner and restoring its table
+would save the fresh one).  The spin ends between callbacks, and the
+teardown (``before_destroy``, the summary, ``destroy_node``, which saves the
+learner's table) runs to its end, also when a second signal follows at once
+(a terminal's Ctrl-C reaches every node of a fleet, and then the fleet's own
+SIGINT does); the third signal aborts with ``KeyboardInterrupt``, for a
+teardown that hangs.  rclpy's own signal handlers are not installed: they
+would also shut the context down from a thread of their own while the main
+thread destroys the node.  The spin must still wake at once even when no
+timer or message is due (a node on simulated time whose ``/clock`` has
+stopped waits with no timeout), so :class:`SignalWaker` triggers a guard
+condition of the node from Python's signal wakeup fd.
 ``kill -USR1 <pid>`` makes a running node print every thread's Python stack
 to stderr (``faulthandler``) and go on: what the fleet does to a node that
 does not stop on SIGINT, before it kills it.
@@ -28,10 +34,11 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Mapping
+from types import FrameType
 from typing import TypeVar
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -41,6 +48,8 @@ from nerd_herd_ros.params import ConfigError
 
 #: Exit code of a node whose configuration was rejected.
 EXIT_CONFIG = 2
+#: Longest wall wait of one spin step (a signal or any work wakes it at once): a backstop only.
+SPIN_BACKSTOP = 1.0
 
 
 N = TypeVar("N", bound=Node)
@@ -100,12 +109,50 @@ class SignalWaker:
         os.close(self._read)
 
 
+class StopRequest:
+    """The Python handler of SIGINT and SIGTERM in a node: it counts, and the spin loop ends on the first.
+
+    Installed for the whole life of the node process; the :attr:`ABORT` th
+    signal raises ``KeyboardInterrupt`` instead (a teardown that hangs).
+    """
+
+    ABORT = 3
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        self.count += 1
+        if self.count >= self.ABORT:
+            raise KeyboardInterrupt
+
+    @property
+    def requested(self) -> bool:
+        return self.count > 0
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self)
+        signal.signal(signal.SIGTERM, self)
+
+
+def spin_until(node: Node, stop: Callable[[], bool], done: Callable[[], bool] = lambda: False) -> None:
+    """Spin ``node`` on its own executor until ``stop()`` or ``done()``, checked between callbacks."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while not stop() and not done():
+            executor.spin_once(timeout_sec=SPIN_BACKSTOP)
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=0)
+
+
 def run_node(
     name: str,
     argv: list[str],
     make: Callable[[], N],
     *,
-    spin: Callable[[N], None] = rclpy.spin,
+    done: Callable[[N], bool] | None = None,
     errors: Mapping[type[Exception], int] | None = None,
     before_destroy: Callable[[N], None] | None = None,
     summary: bool = True,
@@ -116,7 +163,7 @@ def run_node(
         name: the executable's name, prefixed to error lines.
         argv: the full command line including ROS arguments (given to ``rclpy.init``).
         make: builds the node (its constructor declares and validates the parameters).
-        spin: spins the node until it is done; ``rclpy.spin`` by default.
+        done: the node has finished its work (the spin ends); by default it runs until stopped.
         errors: expected exception types and their exit codes; a ``ConfigError``
             prints as "invalid configuration", others as their message.
             Defaults to ``{ConfigError: EXIT_CONFIG}``.
@@ -128,15 +175,16 @@ def run_node(
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     # Also when started ignoring SIGINT (a background job): Ctrl-C and the fleet stop nodes with SIGINT.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    stop = StopRequest()
+    stop.install()
     node: N | None = None
     waker: SignalWaker | None = None
     code = 0
     try:
         node = make()
         waker = SignalWaker(node)
-        spin(node)
+        built = node
+        spin_until(node, lambda: stop.requested, (lambda: done(built)) if done is not None else (lambda: False))
     except tuple(expected) as exc:
         code = next(c for kind, c in expected.items() if isinstance(exc, kind))
         text = f"invalid configuration: {exc}" if isinstance(exc, ConfigError) else str(exc)
