@@ -184,7 +184,8 @@ def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkey
 
 
 
-@pytest.mark.parametrize("processes, target", [("one", "pid"), ("multi", "pid"), ("multi", "group")])
+@pytest.mark.parametrize("processes, target", [("one", "pid"), ("multi", "pid"), ("multi", "group"),
+                                               ("multi", "twice")])
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
 def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, target: str, sig: str,
                                                   code: int) -> None:
@@ -192,7 +193,8 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
     printed, no traceback, no node process left; exit 143 (130). SIGTERM used to end a multi-process fleet
     with an ExternalShutdownException traceback, exit 1. target "group" is a terminal's Ctrl-C: every node gets
     the signal and then the fleet's own SIGINT a moment later, in the middle of its teardown (which used to
-    be cut short: tracebacks, sometimes no table saved)."""
+    be cut short: tracebacks, sometimes no table saved); "twice" sends the fleet a second signal while it
+    stops them (it used to escape the stop, leaving node processes running)."""
     import os
     import signal
     import subprocess
@@ -219,6 +221,9 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
         os.killpg(proc.pid, getattr(signal, sig))
     else:
         proc.send_signal(getattr(signal, sig))
+    if target == "twice":  # a second one while the fleet stops its nodes: counted, not raised
+        time.sleep(0.3)
+        proc.send_signal(getattr(signal, sig))
     try:
         out, err = proc.communicate(timeout=60)
     finally:
@@ -233,31 +238,3 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
     saved = sorted(p.name for p in tmp_path.glob("nerd_herd_tables_*/*.json"))
     assert saved == ["robot_0_learner.json", "robot_1_learner.json"], (saved, err)
 
-
-def test_a_second_signal_does_not_cut_the_fleets_stop_short(ros) -> None:
-    """While the fleet stops its node processes, one more SIGINT is counted, not raised: every process is
-    still stopped and reaped (it used to escape stop_processes and leave the node running); a second aborts."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import threading
-    import time
-
-    from nerd_herd_ros.ros import fleet
-
-    stubborn = subprocess.Popen([sys.executable, "-c", STUBBORN, "silent", "obeys-term"], stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL)
-    assert stubborn.stdout is not None and stubborn.stdout.readline() == b"ready\n"
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        with fleet.shielded_from_signals():
-            failures = fleet.stop_processes([("robot_0/behavior_node", stubborn)], grace=1.0)
-    finally:
-        timer.cancel()
-    assert stubborn.returncode is not None and len(failures) == 1
-    with fleet.shielded_from_signals(), pytest.raises(KeyboardInterrupt):
-        os.kill(os.getpid(), signal.SIGINT)  # counted
-        os.kill(os.getpid(), signal.SIGINT)  # aborts
-        time.sleep(0.5)

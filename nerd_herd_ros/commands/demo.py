@@ -50,7 +50,9 @@ def run(args: argparse.Namespace) -> int:
         from nerd_herd_ros.commands.fleet import draw_picture
 
         draw_picture(result.bag, picture)
-    return 1 if result.failures else (130 if result.interrupted else 0)
+    from nerd_herd_ros.commands.fleet import exit_code
+
+    return exit_code(result)
 
 
 def _headless(args: argparse.Namespace, out: Path) -> int:

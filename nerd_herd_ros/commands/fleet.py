@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import signal
-import threading
-from types import FrameType
 
 from nerd_herd_ros.fleet import FleetConfig, load_fleet
 from nerd_herd_ros.params import leaf_specs
@@ -31,11 +28,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-class FleetTerminated(KeyboardInterrupt):
-    """SIGTERM during a fleet run: it unwinds like Ctrl-C (the nodes stop, the learners save, the bag is
-    closed, the summary printed) and the command exits 143."""
-
-    exit_code = 143
+def exit_code(result: object) -> int:
+    """1 if a node failed; 143 if SIGTERM stopped the run early, 130 if Ctrl-C did; else 0."""
+    if getattr(result, "failures", None):
+        return 1
+    if getattr(result, "interrupted", False):
+        return 143 if getattr(result, "stopped_by", "") == "SIGTERM" else 130
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,28 +42,11 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = {spec.name: getattr(args, spec.name) for spec in leaf_specs(FleetConfig)}
     ff = load_fleet(args.config, overrides)
-    terminated = False
-
-    def on_term(signum: int, frame: FrameType | None) -> None:
-        nonlocal terminated
-        terminated = True
-        raise FleetTerminated()
-
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, on_term) if main_thread else None
-    try:
-        result = Fleet(ff, progress=not args.quiet).run()
-    finally:
-        if main_thread:  # None: a handler not installed from Python (restore the default action)
-            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+    result = Fleet(ff, progress=not args.quiet).run()
     print(result.text())
     if ff.fleet.picture and result.bag:
         draw_picture(result.bag, ff.fleet.picture)
-    if result.failures:
-        return 1
-    if result.interrupted:
-        return FleetTerminated.exit_code if terminated else 130
-    return 0
+    return exit_code(result)
 
 
 def draw_picture(bag: str, picture: str) -> None:

@@ -17,7 +17,6 @@ Ctrl-C stops everything cleanly; a node process that dies is reported.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import shutil
 import signal
@@ -27,7 +26,6 @@ import tempfile
 import threading
 import time
 from collections import defaultdict
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,6 +76,8 @@ class FleetResult:
     status: dict[str, str] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     interrupted: bool = False
+    #: The signal that stopped the run early ("SIGINT", "SIGTERM"; "" if none did).
+    stopped_by: str = ""
     bag: str = ""
     recorded: dict[str, int] = field(default_factory=dict)
     tables: str = ""  #: directory of the learners' saved tables ("" without learners)
@@ -203,6 +203,7 @@ class Fleet:
         self.result = FleetResult()
         #: Wall seconds the drain after the last tick took (see :meth:`_drain`).
         self.drain_time = 0.0
+        self._stop = StopRequest()
         self.recorder: Any = None
 
     # -- recording ------------------------------------------------------------------------------------
@@ -225,11 +226,15 @@ class Fleet:
     def run(self) -> FleetResult:
         import rclpy
 
+        # SIGINT and SIGTERM request a stop: the loops below end between callbacks (a signal never cuts an
+        # in-process learner's callback in half), and the teardown (stopping the node processes, the
+        # learners' saves, the bag) is not cut short by a second one; the third aborts.
+        self._stop = StopRequest()
+        previous = self._stop.install() if threading.current_thread() is threading.main_thread() else None
         own_context = not rclpy.ok()
         if own_context:
             # No rclpy signal handlers: they would shut the context down (ExternalShutdownException) while
-            # the nodes still have to stop and save; Ctrl-C (and SIGTERM, see commands/fleet.py) raise
-            # KeyboardInterrupt in this thread instead, and the loops below wake at least every 0.5 s.
+            # the nodes still have to stop and save.
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         if self.ff.with_learners:
             self.result.tables = self.table_dir
@@ -241,6 +246,10 @@ class Fleet:
         finally:
             if own_context:
                 rclpy.try_shutdown()
+            if previous is not None:
+                StopRequest.restore(previous)
+        if self._stop.first is not None:
+            self.result.stopped_by = signal.Signals(self._stop.first).name
         return self.result
 
     def _finish(self, monitor: FleetMonitor, wall: float) -> None:
@@ -289,13 +298,15 @@ class Fleet:
             try:
                 # Spin inside the executor until the simulator's last tick (no return to this loop per
                 # message); wake every half second only for the progress bar.
-                while not sim.done:
+                while not sim.done and not self._stop.requested:
                     executor.spin_until_future_complete(sim.finished, timeout_sec=0.5)
                     if self.progress:
                         _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
-                # Let the last status and behavior messages arrive.
-                sim.publish_status_now()
-                self._drain(executor, monitor, minimum=0.3)
+                if self._stop.requested:
+                    self.result.interrupted = True
+                else:  # let the last status and behavior messages arrive
+                    sim.publish_status_now()
+                    self._drain(executor, monitor, minimum=0.3)
             except (KeyboardInterrupt, ExternalShutdownException):
                 self.result.interrupted = True
             if self.progress:
@@ -305,14 +316,13 @@ class Fleet:
             monitor.t = sim.sim.t
             self.result.sim_time = sim.sim.t
         finally:
-            with shielded_from_signals():
-                try:
-                    self._stop_recorder()
-                finally:  # a recorder that fails to close must not keep the learners from saving their tables
-                    for node in [*nodes, monitor]:
-                        executor.remove_node(node)
-                        node.destroy_node()
-                    executor.shutdown()
+            try:
+                self._stop_recorder()
+            finally:  # a recorder that fails to close must not keep the learners from saving their tables
+                for node in [*nodes, monitor]:
+                    executor.remove_node(node)
+                    node.destroy_node()
+                executor.shutdown()
 
     def _drain(self, executor: Executor, monitor: FleetMonitor, minimum: float) -> None:
         """After the simulator's last tick: spin until the messages still in flight have arrived.
@@ -345,7 +355,7 @@ class Fleet:
         wanted = [topics.CLOCK, topics.GT_STATUS, *(topics.robot_topic(i, topics.IR) for i in range(n)),
                   *(topics.robot_topic(i, topics.SWITCHES) for i in range(n))]
         deadline = time.monotonic() + SIM_TOPICS_WAIT
-        while sim_proc.poll() is None and time.monotonic() < deadline:
+        while sim_proc.poll() is None and time.monotonic() < deadline and not self._stop.requested:
             executor.spin_once(timeout_sec=0.05)
             if not monitor.hears_simulator():
                 continue
@@ -383,7 +393,7 @@ class Fleet:
             last_bar = 0.0
             reported: set[str] = set()
             try:
-                while sim_proc.poll() is None:
+                while sim_proc.poll() is None and not self._stop.requested:
                     executor.spin_once(timeout_sec=0.05)
                     if monitor.t <= 0.0:
                         start = time.monotonic()  # the run starts when simulated time does (after start-up)
@@ -397,7 +407,10 @@ class Fleet:
                     if self.progress and now - last_bar > 0.5:
                         _progress(monitor.t, ff.fleet.duration, now - start)
                         last_bar = now
-                self._drain(executor, monitor, minimum=0.5)
+                if self._stop.requested:
+                    self.result.interrupted = True
+                else:
+                    self._drain(executor, monitor, minimum=0.5)
             except (KeyboardInterrupt, ExternalShutdownException):
                 self.result.interrupted = True
             if self.progress:
@@ -407,34 +420,12 @@ class Fleet:
                 self.result.failures.append(f"sim_node exited with code {sim_proc.returncode}")
             self._finish(monitor, time.monotonic() - start)
         finally:
-            with shielded_from_signals():
-                self.result.failures.extend(stop_processes(procs))
-                shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
-                self._stop_recorder()
-                executor.remove_node(monitor)
-                monitor.destroy_node()
-                executor.shutdown()
-
-
-@contextlib.contextmanager
-def shielded_from_signals() -> Iterator[None]:
-    """While the fleet stops its nodes and closes the bag, SIGINT and SIGTERM do not interrupt it.
-
-    The first is only counted (a terminal's Ctrl-C that ended the run is often followed by a second one);
-    the second raises ``KeyboardInterrupt`` (:class:`~nerd_herd_ros.ros.run.StopRequest`), for a stop that
-    hangs. Outside the main thread it does nothing.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    stop = StopRequest()
-    stop.ABORT = 2
-    previous = signal.signal(signal.SIGINT, stop), signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
-            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+            self.result.failures.extend(stop_processes(procs))
+            shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
+            self._stop_recorder()
+            executor.remove_node(monitor)
+            monitor.destroy_node()
+            executor.shutdown()
 
 
 def stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: float = STOP_GRACE) -> list[str]:

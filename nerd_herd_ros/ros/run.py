@@ -35,7 +35,7 @@ import sys
 import threading
 from collections.abc import Callable, Mapping
 from types import FrameType
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -120,9 +120,13 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.count = 0
+        #: The signal that requested the stop (None: none yet).
+        self.first: int | None = None
 
     def __call__(self, signum: int, frame: FrameType | None) -> None:
         self.count += 1
+        if self.first is None:
+            self.first = signum
         if self.count >= self.ABORT:
             raise KeyboardInterrupt
 
@@ -130,9 +134,14 @@ class StopRequest:
     def requested(self) -> bool:
         return self.count > 0
 
-    def install(self) -> None:
-        signal.signal(signal.SIGINT, self)
-        signal.signal(signal.SIGTERM, self)
+    def install(self) -> tuple[Any, Any]:
+        """Handle SIGINT and SIGTERM (main thread only); returns the previous handlers."""
+        return signal.signal(signal.SIGINT, self), signal.signal(signal.SIGTERM, self)
+
+    @staticmethod
+    def restore(previous: tuple[Any, Any]) -> None:
+        for sig, handler in zip((signal.SIGINT, signal.SIGTERM), previous, strict=True):
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
 def spin_until(node: Node, stop: Callable[[], bool], done: Callable[[], bool] = lambda: False) -> None:
