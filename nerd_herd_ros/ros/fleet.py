@@ -381,7 +381,7 @@ class Fleet:
             # the monitor and the recorder see its topics may the robots start (else a short run can be over
             # before they discover it: nothing recorded, "simulated 0.0 s").
             self._await_topics(executor, monitor, procs[0][1], n)
-            for i in range(n):
+            for i in range(0 if self._stop.requested else n):  # stopped while the simulator started: no robots
                 ns = topics.robot_namespace(i)
                 procs.append((f"{ns}/behavior_node", _spawn("behavior_node", tmp / f"behavior_{i}.yaml",
                                                             "behavior_node", ns, behavior_parameters(ff, i))))
