@@ -276,6 +276,7 @@ def _snap_with(**change: object) -> RobotSnapshot:
     ({"visits": -np.ones(16, dtype=np.int64)}, "negative counts"),
     ({"selections": np.zeros((16, 3), dtype=np.int64)}, "selections: expected shape"),
     ({"visits": np.zeros(15, dtype=np.int64)}, "visits: expected shape"),
+    ({"visits": np.full(16, 2.5)}, "visits must be whole numbers"),  # was truncated to 2 without a word
 ])
 def test_encode_refuses_what_decode_would_refuse(change: dict[str, object], message: str) -> None:
     """Never write a table file that cannot be read back (it would be quarantined at the next start)."""

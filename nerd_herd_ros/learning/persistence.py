@@ -90,6 +90,10 @@ def encode(snap: RobotSnapshot) -> bytes:
     table = np.asarray(snap.table, dtype=np.float64)
     if table.shape != (N_CONDITIONS, N_BEHAVIORS) or not np.isfinite(table).all():
         raise ValueError(f"snapshot table must be finite and ({N_CONDITIONS}, {N_BEHAVIORS})")
+    for name in ("selections", "visits"):
+        counts = np.asarray(getattr(snap, name))
+        if counts.dtype.kind not in "iu" and not (np.isfinite(counts).all() and (counts == np.round(counts)).all()):
+            raise ValueError(f"snapshot {name} must be whole numbers")
     payload = {
         "strategy": snap.strategy,
         "conditions": list(CONDITION_PREDICATES),
