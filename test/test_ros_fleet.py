@@ -184,17 +184,19 @@ def test_a_node_that_ignores_sigint_prints_its_stacks_and_is_stopped(ros, monkey
 
 
 
-@pytest.mark.parametrize("processes, target", [("one", "pid"), ("multi", "pid"), ("multi", "group"),
-                                               ("multi", "twice")])
+@pytest.mark.parametrize("processes, target, mode", [
+    ("one", "pid", "free"), ("one", "pid", "lockstep"), ("multi", "pid", "free"), ("multi", "group", "free"),
+    ("multi", "twice", "free"), ("multi", "pid", "lockstep")])
 @pytest.mark.parametrize("sig, code", [("SIGTERM", 143), ("SIGINT", 130)])
-def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, target: str, sig: str,
-                                                  code: int) -> None:
+def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes: str, target: str, mode: str,
+                                                  sig: str, code: int) -> None:
     """SIGTERM (or Ctrl-C) to `nerd_herd fleet`: the nodes stop, the learners save their tables, the summary is
     printed, no traceback, no node process left; exit 143 (130). SIGTERM used to end a multi-process fleet
     with an ExternalShutdownException traceback, exit 1. target "group" is a terminal's Ctrl-C: every node gets
     the signal and then the fleet's own SIGINT a moment later, in the middle of its teardown (which used to
     be cut short: tracebacks, sometimes no table saved); "twice" sends the fleet a second signal while it
-    stops them (it used to escape the stop, leaving node processes running)."""
+    stops them (it used to escape the stop, leaving node processes running). One process in lockstep (the
+    demo's set-up): the EventsExecutor never returned to check the stop, the run went on to its end."""
     import os
     import signal
     import subprocess
@@ -202,7 +204,7 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
     import time
 
     cmd = [sys.executable, "-m", "nerd_herd_ros.cli", "fleet", "--robots", "2", "--duration", "3600",
-           "--task", "learned", "--learners", "yes", "--processes", processes, "--mode", "free",
+           "--task", "learned", "--learners", "yes", "--processes", processes, "--mode", mode,
            "--real-time-factor", "1", "--quiet"]
     env = dict(os.environ, TMPDIR=str(tmp_path))
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -217,6 +219,7 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
         started += "behavior_node]: robot" in line
     assert started == 2
     time.sleep(1.0)
+    signalled = time.monotonic()
     if target == "group":
         os.killpg(proc.pid, getattr(signal, sig))
     else:
@@ -233,8 +236,62 @@ def test_a_signal_stops_the_fleet_command_cleanly(ros, tmp_path: Path, processes
     with pytest.raises(ProcessLookupError):  # nothing of the fleet's session is left
         os.killpg(proc.pid, 0)
     assert proc.returncode == code, err
-    assert "Traceback" not in err, err
+    assert time.monotonic() - signalled < 30.0  # at once, not at the end of the hour's run
+    assert "Traceback" not in err and "Fatal Python error" not in err, err
     assert "simulated" in out
     saved = sorted(p.name for p in tmp_path.glob("nerd_herd_tables_*/*.json"))
     assert saved == ["robot_0_learner.json", "robot_1_learner.json"], (saved, err)
 
+
+
+def test_fleet_run_restores_the_signal_handlers_even_when_it_fails(ros, monkeypatch) -> None:
+    import signal
+
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros.fleet import Fleet
+
+    def fail(self) -> None:
+        raise RuntimeError("start-up failed (test)")
+
+    monkeypatch.setattr(Fleet, "_run_one_process", fail)
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with pytest.raises(RuntimeError, match="start-up failed"):
+        Fleet(load_fleet(None, {"robots": 1, "processes": "one"}), progress=False).run()
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+def test_the_signal_that_aborts_a_stop_leaves_no_process_running(ros) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    from nerd_herd_ros.ros import fleet
+
+    stubborn = subprocess.Popen([sys.executable, "-c", STUBBORN, "silent", "ignores-term"], stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL)
+    assert stubborn.stdout is not None and stubborn.stdout.readline() == b"ready\n"
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))  # pytest's handler: it raises
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            fleet.stop_processes([("robot_0/behavior_node", stubborn)], grace=5.0)
+    finally:
+        timer.cancel()
+    assert stubborn.returncode is not None  # killed and reaped, not left running
+
+
+def test_a_node_signalled_while_it_starts_stops_cleanly(ros, tmp_path: Path) -> None:
+    """The fleet starts its nodes with SIGINT and SIGTERM blocked: a stop sent while one is still importing
+    waits for its handler (it used to be a KeyboardInterrupt traceback out of the interpreter's start-up,
+    exit 1)."""
+    import signal
+
+    from nerd_herd_ros.ros import fleet
+
+    node = fleet._spawn("behavior_node", tmp_path / "behavior.yaml", "behavior_node", "robot_0",
+                        {"task": "safe_wander"})
+    node.send_signal(signal.SIGINT)  # at once: the child is still starting its interpreter
+    assert node.wait(timeout=60) == 0
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # this process: unblocked again

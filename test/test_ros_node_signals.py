@@ -103,3 +103,10 @@ def test_the_third_signal_aborts_a_teardown_that_hangs(ros) -> None:
     stop(signal.SIGTERM, None)  # the second: still only a request
     with pytest.raises(KeyboardInterrupt):
         stop(signal.SIGINT, None)
+    for first, code in ((signal.SIGTERM, 143), (signal.SIGINT, 130)):  # the exit status of the first signal
+        stop = StopRequest()
+        for _ in range(StopRequest.ABORT - 1):
+            stop(first, None)
+        with pytest.raises(KeyboardInterrupt) as info:
+            stop(signal.SIGINT, None)
+        assert getattr(info.value, "exit_code", None) == code

@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
@@ -48,6 +49,8 @@ from nerd_herd_ros.ros.run import StopRequest
 
 #: processes=multi: longest wall wait for the simulator's topics before the robots start (below its startup_timeout).
 SIM_TOPICS_WAIT = 20.0
+#: processes=one: wall seconds between two looks at the stop request while the executor runs the fleet.
+STOP_CHECK = 0.1
 #: processes=multi: wall seconds the node processes get to stop after SIGINT at the end of a run.
 STOP_GRACE = 10.0
 #: After the last tick: the wall seconds without a message that end the drain, and its longest wall time.
@@ -231,14 +234,15 @@ class Fleet:
         # learners' saves, the bag) is not cut short by a second one; the third aborts.
         self._stop = StopRequest()
         previous = self._stop.install() if threading.current_thread() is threading.main_thread() else None
-        own_context = not rclpy.ok()
-        if own_context:
-            # No rclpy signal handlers: they would shut the context down (ExternalShutdownException) while
-            # the nodes still have to stop and save.
-            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        if self.ff.with_learners:
-            self.result.tables = self.table_dir
+        own_context = False
         try:
+            own_context = not rclpy.ok()
+            if own_context:
+                # No rclpy signal handlers: they would shut the context down (ExternalShutdownException)
+                # while the nodes still have to stop and save.
+                rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            if self.ff.with_learners:
+                self.result.tables = self.table_dir
             if self.ff.fleet.processes == "one":
                 self._run_one_process()
             else:
@@ -298,10 +302,17 @@ class Fleet:
             try:
                 # Spin inside the executor until the simulator's last tick (no return to this loop per
                 # message); wake every half second only for the progress bar.
+                # Under lockstep load the EventsExecutor does not return from spin_until_future_complete at
+                # its timeout (there is always another callback), so a stop must complete the future too.
+                until: Future = Future()
+                sim.finished.add_done_callback(lambda _f: until.done() or until.set_result(None))
+                check = monitor.create_timer(
+                    STOP_CHECK, lambda: self._stop.requested and not until.done() and until.set_result(None))
                 while not sim.done and not self._stop.requested:
-                    executor.spin_until_future_complete(sim.finished, timeout_sec=0.5)
+                    executor.spin_until_future_complete(until, timeout_sec=0.5)
                     if self.progress:
                         _progress(sim.sim.t, ff.fleet.duration, time.monotonic() - start)
+                monitor.destroy_timer(check)
                 if self._stop.requested:
                     self.result.interrupted = True
                 else:  # let the last status and behavior messages arrive
@@ -420,12 +431,16 @@ class Fleet:
                 self.result.failures.append(f"sim_node exited with code {sim_proc.returncode}")
             self._finish(monitor, time.monotonic() - start)
         finally:
-            self.result.failures.extend(stop_processes(procs))
-            shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
-            self._stop_recorder()
-            executor.remove_node(monitor)
-            monitor.destroy_node()
-            executor.shutdown()
+            try:
+                self.result.failures.extend(stop_processes(procs))
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)  # the nodes' parameter files
+                try:
+                    self._stop_recorder()
+                finally:
+                    executor.remove_node(monitor)
+                    monitor.destroy_node()
+                    executor.shutdown()
 
 
 def stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: float = STOP_GRACE) -> list[str]:
@@ -436,6 +451,17 @@ def stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: floa
     node print them to stderr, which the fleet's node processes share), given :data:`DUMP_WAIT` s to print
     them, then SIGTERM and :data:`DUMP_WAIT` s more, then SIGKILL. Every process is reaped.
     """
+    try:
+        return _stop_processes(procs, grace)
+    except KeyboardInterrupt:  # the signal that aborts a stop that hangs: nothing is left running
+        for _, p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+        raise
+
+
+def _stop_processes(procs: list[tuple[str, subprocess.Popen[bytes]]], grace: float) -> list[str]:
     for _, p in procs:
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -481,7 +507,16 @@ def _spawn(package: str, params_file: Path, node: str, namespace: str | None,
     if namespace:
         cmd += ["-r", f"__ns:=/{namespace}"]
     env = dict(os.environ)
-    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)  # stderr inherited: node errors show
+    # The child starts with SIGINT and SIGTERM blocked (a signal mask survives fork and exec): one that
+    # arrives while it is still importing stays pending until run_node has its handler and unblocks them,
+    # instead of a KeyboardInterrupt traceback out of the interpreter's start-up. Blocked here, in this
+    # thread, only for the fork: a signal to the fleet meanwhile is delivered when they are unblocked.
+    stopping = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, stopping)
+    try:
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL)  # stderr inherited: node errors show
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _plain(params: dict[str, Any]) -> dict[str, Any]:

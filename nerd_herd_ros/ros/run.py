@@ -109,6 +109,14 @@ class SignalWaker:
         os.close(self._read)
 
 
+class Aborted(KeyboardInterrupt):
+    """The signal that aborts a stop (see :class:`StopRequest`); ``exit_code`` 143 after SIGTERM, else 130."""
+
+    def __init__(self, exit_code: int) -> None:
+        super().__init__()
+        self.exit_code = exit_code
+
+
 class StopRequest:
     """The Python handler of SIGINT and SIGTERM in a node: it counts, and the spin loop ends on the first.
 
@@ -128,7 +136,7 @@ class StopRequest:
         if self.first is None:
             self.first = signum
         if self.count >= self.ABORT:
-            raise KeyboardInterrupt
+            raise Aborted(143 if self.first == signal.SIGTERM else 130)
 
     @property
     def requested(self) -> bool:
@@ -186,6 +194,9 @@ def run_node(
     # Also when started ignoring SIGINT (a background job): Ctrl-C and the fleet stop nodes with SIGINT.
     stop = StopRequest()
     stop.install()
+    # A fleet starts its nodes with these blocked (nerd_herd_ros.ros.fleet._spawn): one sent during the
+    # start-up is delivered now, to the handler.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
     node: N | None = None
     waker: SignalWaker | None = None
     code = 0
