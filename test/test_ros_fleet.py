@@ -115,9 +115,15 @@ def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Pa
     for msg in iter_messages(bag, topics=names):
         if msg.publish_time > 0:
             seen[msg.topic].add(msg.publish_time)
-    for name in names:
-        got = sorted(round(t * 1e-9, 3) for t in seen[name])
-        assert len(got) == round(duration / dt), (name, got)  # which messages went missing, in sim seconds
+    ticks = round(duration / dt)
+    for name in sorted(names):
+        got = sorted(round(t * 1e-9, 3) for t in seen[name])  # sim seconds: which ones went missing
+        if name == "/clock":  # reliable: every tick, from the first to the last
+            assert len(got) == ticks, (name, got)
+        else:
+            # Best effort (sensor data QoS), as on a robot: a starved recorder may lose some (seen once in 40
+            # runs on two cores with three CPU hogs: the last 8 of 20), but never the start of the run.
+            assert got[:1] == [round(dt, 3)] and len(got) >= ticks // 2, (name, got)
 
 
 def test_a_recorder_that_fails_to_close_still_lets_the_learners_save(ros, tmp_path: Path, monkeypatch) -> None:
