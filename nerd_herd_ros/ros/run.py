@@ -75,7 +75,8 @@ class SignalWaker:
     Python's C-level signal handler writes the signal number to the wakeup fd
     (:func:`signal.set_wakeup_fd`); a daemon thread reads it and triggers a
     guard condition of the node, which ends the executor's wait; the main
-    thread then runs the Python handler (``KeyboardInterrupt``).
+    thread then runs the Python handler (:class:`StopRequest`) and the spin
+    loop sees the request.
     """
 
     def __init__(self, node: Node) -> None:
@@ -83,7 +84,6 @@ class SignalWaker:
         os.set_blocking(self._write, False)
         self._previous = signal.set_wakeup_fd(self._write, warn_on_full_buffer=False)
         self._gc = node.create_guard_condition(lambda: None)
-        self.wakeups = 0
         self._thread = threading.Thread(target=self._run, name="signal_waker", daemon=True)
         self._thread.start()
 
@@ -95,7 +95,6 @@ class SignalWaker:
                 return
             if not data:  # the write end closed: the node is going away
                 return
-            self.wakeups += 1
             try:
                 self._gc.trigger()
             except Exception:  # the guard condition was destroyed with the node
@@ -118,10 +117,11 @@ class Aborted(KeyboardInterrupt):
 
 
 class StopRequest:
-    """The Python handler of SIGINT and SIGTERM in a node: it counts, and the spin loop ends on the first.
+    """The Python handler of SIGINT and SIGTERM: it counts, and the spin loop ends on the first.
 
-    Installed for the whole life of the node process; the :attr:`ABORT` th
-    signal raises ``KeyboardInterrupt`` instead (a teardown that hangs).
+    Installed for the whole life of a node process (and by the fleet for its
+    run); the :attr:`ABORT` th signal raises ``KeyboardInterrupt`` instead (a
+    teardown that hangs).
     """
 
     ABORT = 3
@@ -152,12 +152,12 @@ class StopRequest:
             signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
 
-def spin_until(node: Node, stop: Callable[[], bool], done: Callable[[], bool] = lambda: False) -> None:
-    """Spin ``node`` on its own executor until ``stop()`` or ``done()``, checked between callbacks."""
+def spin_until(node: Node, finished: Callable[[], bool]) -> None:
+    """Spin ``node`` on its own executor until ``finished()``, checked between callbacks."""
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     try:
-        while not stop() and not done():
+        while not finished():
             executor.spin_once(timeout_sec=SPIN_BACKSTOP)
     finally:
         executor.remove_node(node)
@@ -204,7 +204,7 @@ def run_node(
         node = make()
         waker = SignalWaker(node)
         built = node
-        spin_until(node, lambda: stop.requested, (lambda: done(built)) if done is not None else (lambda: False))
+        spin_until(built, lambda: stop.requested or (done is not None and done(built)))
     except tuple(expected) as exc:
         code = next(c for kind, c in expected.items() if isinstance(exc, kind))
         text = f"invalid configuration: {exc}" if isinstance(exc, ConfigError) else str(exc)
