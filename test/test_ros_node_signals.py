@@ -110,3 +110,31 @@ def test_the_third_signal_aborts_a_teardown_that_hangs(ros) -> None:
         with pytest.raises(KeyboardInterrupt) as info:
             stop(signal.SIGINT, None)
         assert getattr(info.value, "exit_code", None) == code
+
+
+HANGING_DESTROY = """
+import sys, time
+import rclpy.node
+from nerd_herd_ros.ros import run
+run.TEARDOWN_LIMIT = 1.0
+def hang(self):
+    time.sleep(60)  # as rcl's node destruction was seen to hang in the DDS layer
+rclpy.node.Node.destroy_node = hang
+from behavior_node.node import main
+sys.exit(main([sys.argv[0], "--ros-args", "-r", "__ns:=/robot_0"]))
+"""
+
+
+def test_a_teardown_that_hangs_prints_its_stacks_and_exits(ros) -> None:
+    """Past TEARDOWN_LIMIT a node whose ROS teardown hangs prints where and exits 1 instead of waiting to be
+    killed (CI saw a behavior_node stuck in rclpy's destroy_node for the fleet's whole 10 s grace)."""
+    node = subprocess.Popen([sys.executable, "-c", HANGING_DESTROY], env=dict(os.environ),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert node.stderr is not None
+    assert "behavior_node" in node.stderr.readline().decode()
+    t0 = time.monotonic()
+    node.send_signal(signal.SIGINT)
+    err = _stop(node)
+    assert node.returncode == 1, err
+    assert time.monotonic() - t0 < 15.0
+    assert "in hang" in err and "in run_node" in err, err

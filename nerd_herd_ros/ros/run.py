@@ -50,6 +50,9 @@ from nerd_herd_ros.params import ConfigError
 EXIT_CONFIG = 2
 #: Longest wall wait of one spin step (a signal or any work wakes it at once): a backstop only.
 SPIN_BACKSTOP = 1.0
+#: Wall seconds the teardown (destroying the node, shutting ROS down, exiting) may take before the process
+#: prints its stacks and exits with status 1 (below the fleet's 10 s grace after SIGINT).
+TEARDOWN_LIMIT = 6.0
 
 
 N = TypeVar("N", bound=Node)
@@ -219,6 +222,11 @@ def run_node(
                 before_destroy(node)
             if summary:
                 print(node.summary())  # type: ignore[attr-defined]
+            # From here on the process only tears ROS down (the learner's save comes first in its
+            # destroy_node, in milliseconds). rcl's node destruction has been seen to hang in the DDS layer
+            # (a behavior_node stuck in rclpy's destroy_node for 10 s while its fleet stopped): past
+            # TEARDOWN_LIMIT the node prints its stacks and exits with status 1 instead of hanging.
+            faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
