@@ -121,8 +121,10 @@ def hang(self):
     time.sleep(60)  # as rcl's node destruction was seen to hang in the DDS layer
 rclpy.node.Node.destroy_node = hang
 from behavior_node.node import main
-sys.exit(main([sys.argv[0], "--ros-args", "-r", "__ns:=/robot_0"]))
+sys.exit(main([sys.argv[0], "--ros-args", "-r", "__ns:=/robot_97"]))
 """
+# robot_97: the process exits without destroying its DDS participant, whose topics other participants keep
+# seeing until its lease runs out; no other test uses that namespace.
 
 
 def test_a_teardown_that_hangs_prints_its_stacks_and_exits(ros) -> None:
