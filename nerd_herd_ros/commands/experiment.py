@@ -147,10 +147,22 @@ def run(args: argparse.Namespace) -> int:
 
             total = sum(r.trials_elapsed for r in results)
             (Path(args.out) / "REPORT.md").write_text(runner.report_markdown(results, total))
+        else:
+            _refresh_report(args.out, args.name)
         return 0
     with sigterm_as_interrupt():
         if args.name == "all":
             runner.run_many(experiments, **kwargs)
         else:
             runner.run(experiments[0], **kwargs)
+            _refresh_report(args.out, args.name)
     return 0
+
+
+def _refresh_report(out: str, name: str) -> None:
+    """After one experiment ran alone into OUT: a REPORT.md there gets its new section and verdict."""
+    from nerd_herd_ros.experiments import runner
+
+    path = runner.refresh_report(out, name)
+    if path is not None:
+        print(f"{name}: {path} updated with the new section")

@@ -18,7 +18,9 @@
    ``out/<name>/`` as it was; if the trials finished but the analysis
    failed, they are kept in ``out/<name>.unanalysed`` (for ``--reanalyse``).
 
-:func:`run_many` runs several experiments and writes ``out/REPORT.md``.
+:func:`run_many` runs several experiments and writes ``out/REPORT.md``;
+:func:`refresh_report` rebuilds an existing ``out/REPORT.md`` from its
+experiments' directories after one of them was run (or reanalysed) alone.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import shutil
 import sys
 import threading
@@ -513,8 +516,62 @@ def reanalyse(experiment: Experiment, out: str | Path = "results", echo: bool = 
                      trials_elapsed, jobs, section, [])
 
 
-def report_markdown(results: Sequence[RunResult], total: float) -> str:
-    """REPORT.md: a table of verdicts and times, then every experiment's section."""
+@dataclass(frozen=True)
+class ReportEntry:
+    """What REPORT.md shows of one experiment: its index row and its section."""
+
+    name: str
+    verdict: str
+    trials: int
+    trials_elapsed: float  #: wall-clock seconds of the trials
+    jobs: int
+    section: str  #: the section markdown, links to the experiment's own files marked with FIGDIR
+    total_s: float  #: wall-clock seconds of the whole run (trials and analysis)
+
+    @classmethod
+    def of(cls, r: RunResult) -> ReportEntry:
+        return cls(r.name, r.analysis.verdict, len(r.rows), r.trials_elapsed, r.jobs, r.section, r.elapsed)
+
+    @classmethod
+    def load(cls, out_dir: Path) -> ReportEntry:
+        """The entry of the finished run in ``out_dir`` (its section.md, summary.json and config.json).
+
+        ``section.md`` links the run's files by bare names (FIGDIR replaced by
+        ``""``); every such link gets its FIGDIR marker back.
+        """
+        summary, config = _read_json(out_dir / "summary.json"), _read_json(out_dir / "config.json")
+        section_file = out_dir / "section.md"
+        if not section_file.is_file():
+            raise ResultsError(f"{section_file}: missing (not the directory of a finished run?)")
+        try:
+            text = section_file.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ResultsError(f"{section_file}: cannot read ({exc})") from exc
+        try:
+            timing = summary["timing"]
+            entry = cls(out_dir.name, str(summary["verdict"]), int(config["trials"]), float(timing["trials_s"]),
+                        int(timing["jobs"]), _OWN_FILE_LINK.sub(rf"]({FIGDIR}\1)", text),
+                        float(timing.get("total_s", timing["trials_s"])))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ResultsError(f"{out_dir}: not a finished run's summary.json and config.json "
+                               f"(verdict, timing, trials): {exc!r}") from exc
+        if summary.get("experiment", entry.name) != entry.name:
+            raise ResultsError(f"{out_dir / 'summary.json'}: a run of {summary['experiment']!r}, not {entry.name!r}")
+        return entry
+
+
+#: A markdown link to a bare file name (no directory, scheme or anchor): in section.md, one of the run's files.
+_OWN_FILE_LINK = re.compile(r"\]\(([^()\s/:#]+)\)")
+#: An index row of REPORT.md: ``| [name](#name) | verdict | ...``.
+_INDEX_ROW = re.compile(r"^\| \[([\w.-]+)\]\(#\1\) \|", re.MULTILINE)
+
+
+def report_markdown(results: Sequence[RunResult | ReportEntry], total: float, rebuilt: bool = False) -> str:
+    """REPORT.md: a table of verdicts and times, then every experiment's section.
+
+    ``rebuilt``: ``total`` is the sum of the experiments' own run times (see :func:`refresh_report`).
+    """
+    entries = [r if isinstance(r, ReportEntry) else ReportEntry.of(r) for r in results]
     lines = [
         "# Reproducing Matarić (1994): results report",
         "",
@@ -525,14 +582,55 @@ def report_markdown(results: Sequence[RunResult], total: float) -> str:
         "| experiment | verdict | trials | time |",
         "|---|---|---|---|",
     ]
-    for r in results:
-        lines.append(f"| [{r.name}](#{r.name}) | {r.analysis.verdict} | {len(r.rows)} | "
-                     f"{r.trials_elapsed:.1f} s ({r.jobs} workers) |")
-    lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}).", ""]
-    for r in results:
-        body = r.section.replace(FIGDIR, f"{r.name}/")
-        lines += [f'<a id="{r.name}"></a>', "", body, ""]
+    for e in entries:
+        lines.append(f"| [{e.name}](#{e.name}) | {e.verdict} | {e.trials} | "
+                     f"{e.trials_elapsed:.1f} s ({e.jobs} workers) |")
+    if rebuilt:
+        lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}), the sum of the experiments' runs "
+                  "(this report was rebuilt from their directories after one of them was run again alone).", ""]
+    else:
+        lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}).", ""]
+    for e in entries:
+        body = e.section.replace(FIGDIR, f"{e.name}/")
+        lines += [f'<a id="{e.name}"></a>', "", body, ""]
     return "\n".join(lines)
+
+
+def refresh_report(out: str | Path, updated: str) -> Path | None:
+    """Rebuild ``out/REPORT.md`` after experiment ``updated`` was run or reanalysed on its own.
+
+    Without this the report would keep the experiment's earlier section and
+    verdict.  The report keeps the experiments it listed, in its order, each
+    read back from its directory (``updated`` is added at the end if it was
+    not listed).  Returns the report's path, or ``None`` when there is no
+    REPORT.md, or one without an index this module wrote (left as it is, with
+    a warning).  An experiment whose directory cannot be read is left out with
+    a warning naming the reason.
+    """
+    path = Path(out) / "REPORT.md"
+    if not path.is_file():
+        return None
+    try:
+        names = list(dict.fromkeys(_INDEX_ROW.findall(path.read_text())))
+    except (OSError, UnicodeDecodeError) as exc:
+        print(f"nerd_herd experiment: {path}: cannot read ({exc}); not updated", file=sys.stderr)
+        return None
+    if not names:
+        print(f"nerd_herd experiment: {path} has no experiment index (not written by `nerd_herd experiment all`); "
+              f"not updated: rerun `all` (or `all --reanalyse`) to rebuild it", file=sys.stderr)
+        return None
+    if updated not in names:
+        names.append(updated)
+    entries = []
+    for name in names:
+        try:
+            entries.append(ReportEntry.load(Path(out) / name))
+        except ResultsError as exc:
+            print(f"nerd_herd experiment: {name} left out of {path}: {exc}", file=sys.stderr)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(report_markdown(entries, sum(e.total_s for e in entries), rebuilt=True))
+    os.replace(tmp, path)
+    return path
 
 
 def run_many(experiments: Sequence[Experiment], out: str | Path = "results", report: bool = True,
