@@ -202,13 +202,20 @@ class ResultsError(ValueError):
     """A results directory is missing, damaged or inconsistent (the message names the file and line)."""
 
 
-def _read_json(path: Path) -> Any:
+def _read_text(path: Path) -> str:
+    """A finished run's file, or a :class:`ResultsError` naming it."""
     if not path.is_file():
         raise ResultsError(f"{path}: missing (not the directory of a finished run?)")
     try:
-        return json.loads(path.read_text())
+        return path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise ResultsError(f"{path}: cannot read ({exc})") from exc
+
+
+def _read_json(path: Path) -> Any:
+    text = _read_text(path)
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise ResultsError(f"{path}:{exc.lineno}: not valid JSON ({exc.msg})") from exc
 
@@ -219,12 +226,7 @@ def load_rows(out_dir: Path) -> list[dict[str, Any]]:
     Raises :class:`ResultsError` naming the file and line of a damaged row.
     """
     path = out_dir / "trials.jsonl"
-    if not path.is_file():
-        raise ResultsError(f"{path}: missing (not the directory of a finished run?)")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{path}: cannot read ({exc})") from exc
+    text = _read_text(path)
     rows: list[dict[str, Any]] = []
     seen: set[tuple[int, int]] = set()
     for lineno, line in enumerate(text.splitlines(), 1):
@@ -540,13 +542,7 @@ class ReportEntry:
         ``""``); every such link gets its FIGDIR marker back.
         """
         summary, config = _read_json(out_dir / "summary.json"), _read_json(out_dir / "config.json")
-        section_file = out_dir / "section.md"
-        if not section_file.is_file():
-            raise ResultsError(f"{section_file}: missing (not the directory of a finished run?)")
-        try:
-            text = section_file.read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ResultsError(f"{section_file}: cannot read ({exc})") from exc
+        text = _read_text(out_dir / "section.md")
         try:
             timing = summary["timing"]
             entry = cls(out_dir.name, str(summary["verdict"]), int(config["trials"]), float(timing["trials_s"]),
