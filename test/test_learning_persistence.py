@@ -16,6 +16,7 @@ import pytest
 from nerd_herd_ros.learning import Learner, RobotSnapshot
 from nerd_herd_ros.learning.persistence import (
     FORMAT_VERSION,
+    MAX_FILE_BYTES,
     CorruptLearnerFile,
     IncompatibleLearnerFile,
     LearnerFileError,
@@ -291,3 +292,38 @@ def test_a_refused_snapshot_leaves_the_saved_file_alone(tmp_path) -> None:
     with pytest.raises(ValueError):
         write_snapshot(path, _snap_with(strategy="sarsa"))
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["t.json"]
+
+
+def _fifo(path: Path) -> None:
+    os.mkfifo(path)
+
+
+def _dev_zero(path: Path) -> None:
+    path.symlink_to("/dev/zero")
+
+
+def _directory(path: Path) -> None:
+    path.mkdir()
+
+
+def _too_large(path: Path) -> None:
+    path.write_bytes(b" " * (MAX_FILE_BYTES + 1))
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (_fifo, "a named pipe, not a table file"),  # reading one blocked the node forever, deaf to SIGTERM
+    (_dev_zero, "a device, not a table file"),  # reading it ran the machine out of memory
+    (_directory, "a directory, not a table file"),
+    (_too_large, "larger than any table file"),
+], ids=["fifo", "dev-zero", "directory", "too-large"])
+def test_a_table_path_that_is_no_table_file_is_refused_unread(tmp_path: Path, make: Callable[[Path], None],
+                                                               message: str) -> None:
+    path = tmp_path / "robot.json"
+    make(path)
+    learner = Learner(1, strategy="progress")
+    with pytest.raises(CorruptLearnerFile, match=message):
+        load_robot(learner, 0, path)
+    outcome = restore_or_quarantine(learner, 0, path)  # moved aside, whatever it is; the next save writes a file
+    assert outcome.status == "quarantined" and not os.path.lexists(path)
+    save_robot(learner, 0, path)
+    assert restore_or_quarantine(Learner(1, strategy="progress"), 0, path).status == "loaded"

@@ -31,6 +31,7 @@ import hashlib
 import json
 import math
 import os
+import stat
 import tempfile
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -217,16 +218,57 @@ def write_snapshot(path: str | os.PathLike[str], snap: RobotSnapshot) -> None:
             os.close(dfd)
 
 
-def read_snapshot(path: str | os.PathLike[str], strategy: str | None = None) -> RobotSnapshot:
-    """Read and check a saved robot; ``FileNotFoundError`` if there is none."""
-    p = Path(path)
+#: No table file is anywhere near this size (one robot's is a few kB); a larger one is refused unread.
+MAX_FILE_BYTES = 1 << 20
+
+
+def _file_kind(mode: int) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a device"),
+                       (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def _read_table_bytes(p: Path) -> bytes:
+    """The bytes of the regular file ``p``, at most :data:`MAX_FILE_BYTES`.
+
+    Opened without blocking and checked before reading: a named pipe would
+    block the node forever (deaf to SIGTERM) and a device such as
+    ``/dev/zero`` would be read until memory runs out.
+    """
     try:
-        data = p.read_bytes()
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise
     except OSError as exc:
         raise CorruptLearnerFile(p, f"cannot read ({exc.strerror})") from exc
-    return decode(data, p, strategy)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise CorruptLearnerFile(p, f"{_file_kind(st.st_mode)}, not a table file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise CorruptLearnerFile(p, f"{st.st_size} bytes, larger than any table file ({MAX_FILE_BYTES} at most)")
+        chunks, size = [], 0
+        while size <= MAX_FILE_BYTES:
+            chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise CorruptLearnerFile(p, f"cannot read ({exc.strerror})") from exc
+    finally:
+        os.close(fd)
+    if size > MAX_FILE_BYTES:  # it grew while being read
+        raise CorruptLearnerFile(p, f"larger than any table file ({MAX_FILE_BYTES} bytes at most)")
+    return b"".join(chunks)
+
+
+def read_snapshot(path: str | os.PathLike[str], strategy: str | None = None) -> RobotSnapshot:
+    """Read and check a saved robot; ``FileNotFoundError`` if there is none."""
+    p = Path(path)
+    return decode(_read_table_bytes(p), p, strategy)
 
 
 def save_robot(learner: Learner, robot: int, path: str | os.PathLike[str]) -> None:
@@ -284,6 +326,7 @@ def restore_or_quarantine(learner: Learner, robot: int, path: str | os.PathLike[
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
+    "MAX_FILE_BYTES",
     "CorruptLearnerFile",
     "IncompatibleLearnerFile",
     "LearnerFileError",
