@@ -28,6 +28,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from nerd_herd_ros.files import FileRefused, read_regular
+
 
 class ConfigError(ValueError):
     """A configuration value is missing, of the wrong type or out of range."""
@@ -314,15 +316,20 @@ def safe_load(stream: Any) -> Any:
     return yaml.load(stream, Loader=RosYamlLoader)  # a SafeLoader subclass: safe
 
 
+#: A parameter or world file is a few kB; a YAML file larger than this is refused unread.
+MAX_YAML_BYTES = 16 << 20
+
+
 def load_yaml(path: str | Path) -> Any:
     """Parse a YAML file, turning I/O, encoding and syntax errors into :class:`ConfigError`.
 
     Every mapping key must be a string (``1: 2`` is not a parameter name).
     """
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = safe_load(fh)
+        data = safe_load(read_regular(path, MAX_YAML_BYTES).decode("utf-8"))
         check_keys(data)
+    except FileRefused as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc
     except UnicodeDecodeError as exc:

@@ -311,10 +311,10 @@ def _too_large(path: Path) -> None:
 
 
 @pytest.mark.parametrize(("make", "message"), [
-    (_fifo, "a named pipe, not a table file"),  # reading one blocked the node forever, deaf to SIGTERM
-    (_dev_zero, "a device, not a table file"),  # reading it ran the machine out of memory
-    (_directory, "a directory, not a table file"),
-    (_too_large, "larger than any table file"),
+    (_fifo, "a named pipe, not a regular file"),  # reading one blocked the node forever, deaf to SIGTERM
+    (_dev_zero, "a device, not a regular file"),  # reading it ran the machine out of memory
+    (_directory, "a directory, not a regular file"),
+    (_too_large, f"{MAX_FILE_BYTES + 1} bytes, more than the {MAX_FILE_BYTES}"),
 ], ids=["fifo", "dev-zero", "directory", "too-large"])
 def test_a_table_path_that_is_no_table_file_is_refused_unread(tmp_path: Path, make: Callable[[Path], None],
                                                                message: str) -> None:

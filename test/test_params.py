@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import yaml
 
-from nerd_herd_ros.params import ConfigError, build, flatten, leaf_specs, merge_overrides, ros_parameters
+from nerd_herd_ros.params import (
+    MAX_YAML_BYTES,
+    ConfigError,
+    build,
+    flatten,
+    leaf_specs,
+    load_yaml,
+    merge_overrides,
+    ros_parameters,
+)
 from nerd_herd_ros.radio import PACKET_LEN, NeighborTable, decode, encode, split_payload
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.worldfile import default_world_yaml, load_world
@@ -254,3 +265,16 @@ def test_neighbor_table_rejects_unknown_receivers() -> None:
     pk = encode(np.array([2, 3]), np.ones((2, 2)), np.zeros(2))
     table.update(0.0, np.array([5, -1]), pk)
     assert table.rejected == 2 and table.accepted == 0
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (lambda p: os.mkfifo(p), "a named pipe, not a regular file"),  # open() would block until a writer came
+    (lambda p: p.symlink_to("/dev/zero"), "a device, not a regular file"),  # read until memory ran out
+    (lambda p: p.mkdir(), "a directory, not a regular file"),
+    (lambda p: p.write_bytes(b"#" * (MAX_YAML_BYTES + 1)), "bytes, more than the"),
+], ids=["fifo", "dev-zero", "directory", "too-large"])
+def test_load_yaml_refuses_what_is_no_yaml_file_unread(tmp_path: Path, make: Any, message: str) -> None:
+    path = tmp_path / "world.yaml"
+    make(path)
+    with pytest.raises(ConfigError, match=message):
+        load_yaml(path)

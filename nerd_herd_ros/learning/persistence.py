@@ -31,7 +31,6 @@ import hashlib
 import json
 import math
 import os
-import stat
 import tempfile
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -39,6 +38,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from nerd_herd_ros.files import FileRefused, read_regular
 
 from .config import STRATEGIES
 from .learner import Learner, RobotSnapshot
@@ -222,47 +223,16 @@ def write_snapshot(path: str | os.PathLike[str], snap: RobotSnapshot) -> None:
 MAX_FILE_BYTES = 1 << 20
 
 
-def _file_kind(mode: int) -> str:
-    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a device"),
-                       (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return kind
-    return "not a regular file"
-
-
 def _read_table_bytes(p: Path) -> bytes:
-    """The bytes of the regular file ``p``, at most :data:`MAX_FILE_BYTES`.
-
-    Opened without blocking and checked before reading: a named pipe would
-    block the node forever (deaf to SIGTERM) and a device such as
-    ``/dev/zero`` would be read until memory runs out.
-    """
+    """The bytes of the regular file ``p`` (:func:`~nerd_herd_ros.files.read_regular`), at most MAX_FILE_BYTES."""
     try:
-        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        return read_regular(p, MAX_FILE_BYTES)
     except FileNotFoundError:
         raise
+    except FileRefused as exc:
+        raise CorruptLearnerFile(p, str(exc)) from exc
     except OSError as exc:
         raise CorruptLearnerFile(p, f"cannot read ({exc.strerror})") from exc
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise CorruptLearnerFile(p, f"{_file_kind(st.st_mode)}, not a table file")
-        if st.st_size > MAX_FILE_BYTES:
-            raise CorruptLearnerFile(p, f"{st.st_size} bytes, larger than any table file ({MAX_FILE_BYTES} at most)")
-        chunks, size = [], 0
-        while size <= MAX_FILE_BYTES:
-            chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
-    except OSError as exc:
-        raise CorruptLearnerFile(p, f"cannot read ({exc.strerror})") from exc
-    finally:
-        os.close(fd)
-    if size > MAX_FILE_BYTES:  # it grew while being read
-        raise CorruptLearnerFile(p, f"larger than any table file ({MAX_FILE_BYTES} bytes at most)")
-    return b"".join(chunks)
 
 
 def read_snapshot(path: str | os.PathLike[str], strategy: str | None = None) -> RobotSnapshot:
