@@ -139,10 +139,12 @@ def beam_angles(msg: LaserScan, laser_yaw: float = 0.0) -> np.ndarray:
 
 
 def valid_ranges(msg: LaserScan) -> np.ndarray:
-    """The scan's ranges with NaN, inf and out-of-[range_min, range_max] returns replaced by +inf."""
+    """The scan's ranges as REP 117 defines them: ``-inf`` ("too close") is an obstacle at range_min;
+    NaN (erroneous), +inf and returns outside [range_min, range_max] (a laser's own body, say) are
+    discarded: +inf."""
     r = np.asarray(msg.ranges, dtype=float)
     ok = np.isfinite(r) & (r >= msg.range_min) & (r <= msg.range_max)
-    return np.where(ok, r, np.inf)
+    return np.where(ok, r, np.where(r == -np.inf, float(msg.range_min), np.inf))
 
 
 def sector_min(ranges: np.ndarray, angles: np.ndarray, centre: float, half_width: float) -> float:
@@ -279,7 +281,8 @@ class AdapterNode(Node):
             problem = "scan without ranges"
         elif not (math.isfinite(msg.angle_min) and math.isfinite(msg.angle_increment)):
             problem = f"scan with angle_min {msg.angle_min}, angle_increment {msg.angle_increment}"
-        elif math.isnan(msg.range_min) or math.isnan(msg.range_max):  # every return would read as nothing
+        elif (math.isnan(msg.range_min) or math.isnan(msg.range_max)  # every return would read as nothing
+              or not 0.0 <= msg.range_min <= msg.range_max):
             problem = f"scan with range_min {msg.range_min}, range_max {msg.range_max}"
         if problem is not None:
             self.dropped_scans += 1

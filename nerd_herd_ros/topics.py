@@ -54,8 +54,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic(IR, "sensor_msgs/msg/LaserScan", "robot->controller", SENSOR_QOS, "sensors.rate (10 Hz)",
           "robot_<i>/base_link from sim_node (adapter_node: its ir_frame, base_link)",
           "The two forward IRs at the fork tips as a 2-beam scan: ranges[0] = right, ranges[1] = left (angle_min "
-          "-angle_max, increment 2*angle_max), metres, +inf = nothing within range_max. IR cannot tell robots from "
-          "walls."),
+          "-angle_max, increment 2*angle_max), metres, +inf = nothing within range_max; -inf or a return below "
+          "range_min = too close (read as an obstacle at range_min); a NaN or negative range, or range limits not "
+          "0 <= range_min <= range_max, drop the scan (counted). IR cannot tell robots from walls."),
     Topic(SWITCHES, "std_msgs/msg/UInt8MultiArray", "robot->controller", SENSOR_QOS, "sensors.rate (10 Hz)", "-",
           "The ten binary sensors, 0/1, one per element, order given by layout.dim[0].label: bump_left, bump_right, "
           "bump_rear_left, bump_rear_right, fork_tip_left, fork_tip_right, beam_jaw, beam_throat, ground_left, "

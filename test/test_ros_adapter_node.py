@@ -319,8 +319,11 @@ def test_radio_relay_forwards_within_range(ros, executor) -> None:
     assert _spin_until(executor, lambda: relay.rejected == 1)
 
 
-@pytest.mark.parametrize("field", ["angle_min", "angle_increment", "range_min", "range_max"])
-def test_a_scan_with_a_nan_geometry_is_dropped_not_read_as_free_space(ros, field: str) -> None:
+@pytest.mark.parametrize(("field", "value"), [("angle_min", math.nan), ("angle_increment", math.nan),
+                                            ("range_min", math.nan), ("range_max", math.nan),
+                                            ("range_min", 5.0),  # above range_max: every return discarded
+                                            ("range_min", -0.1)])
+def test_a_scan_with_a_bad_geometry_is_dropped_not_read_as_free_space(ros, field: str, value: float) -> None:
     from builtin_interfaces.msg import Time
 
     from adapter_node.node import AdapterNode
@@ -329,7 +332,7 @@ def test_a_scan_with_a_nan_geometry_is_dropped_not_read_as_free_space(ros, field
     try:
         adapter.pub_ir, adapter.pub_sw = _Spy(), _Spy()
         scan = _tb3_scan(Time(sec=1), {d: 0.05 for d in range(0, 30)})  # an obstacle right in front, left
-        setattr(scan, field, math.nan)
+        setattr(scan, field, value)
         adapter._on_scan(scan)
         assert adapter.dropped_scans == 1 and adapter.scans == 0
         assert adapter.pub_ir.msgs == [] and adapter.pub_sw.msgs == []  # not "nothing near"
@@ -498,3 +501,14 @@ def test_radio_relay_forgets_a_stale_position(ros) -> None:
         assert never.receivers(0, now=1e6).tolist() == [1]
     finally:
         never.destroy_node()
+
+
+def test_valid_ranges_read_rep_117_too_close_as_an_obstacle() -> None:
+    from builtin_interfaces.msg import Time
+
+    from adapter_node.node import valid_ranges
+
+    scan = _tb3_scan(Time(sec=1), {0: -math.inf, 1: math.inf, 2: math.nan, 3: 0.05, 4: 4.0, 5: 0.5})
+    r = valid_ranges(scan)[:6]
+    assert r[0] == pytest.approx(0.12)  # -inf: too close to measure, an obstacle at range_min
+    assert (r[1:5] == np.inf).all() and r[5] == pytest.approx(0.5)  # NaN, +inf, out of limits: +inf

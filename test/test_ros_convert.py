@@ -47,3 +47,40 @@ def test_an_ir_scan_with_a_nan_range_limit_is_rejected(field: str) -> None:
     setattr(msg, field, float("nan"))
     with pytest.raises(ValueError, match=field):
         convert.ir_from_scan(msg)
+
+
+def _ir(right: float, left: float, lo: float = 0.0, hi: float = 0.3):
+    from builtin_interfaces.msg import Time
+
+    msg = convert.ir_scan(Time(sec=1), "base_link", np.array([0.1, 0.1]), 0.3, hi)
+    msg.range_min, msg.range_max = lo, hi
+    msg.ranges = [right, left]
+    return msg
+
+
+INF = float("inf")
+
+
+@pytest.mark.parametrize(("right", "left", "lo", "expected"), [
+    (0.05, 0.2, 0.0, [0.2, 0.05]),  # [left, right]
+    (INF, INF, 0.0, [INF, INF]),  # nothing within range
+    (0.31, 0.5, 0.0, [INF, INF]),  # beyond range_max: nothing
+    (-INF, 0.1, 0.02, [0.1, 0.02]),  # REP 117 too close: an obstacle at range_min, not free space
+    (0.01, 0.1, 0.02, [0.1, 0.02]),  # nearer than the sensor measures: an obstacle at range_min
+    (0.0, 0.1, 0.0, [0.1, 0.0]),  # touching
+], ids=["plain", "inf", "beyond", "too-close", "below-min", "zero"])
+def test_ir_ranges_read_as_rep_117_leaning_to_safety(right: float, left: float, lo: float,
+                                                     expected: list[float]) -> None:
+    assert convert.ir_from_scan(_ir(right, left, lo)) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(("right", "left", "lo", "hi", "message"), [
+    (float("nan"), 0.1, 0.0, 0.3, "right range nan"),  # an erroneous measurement read as free space before
+    (0.1, -0.05, 0.0, 0.3, "left range -0.05"),
+    (0.05, 0.05, 0.5, 0.3, "need 0 <= range_min <= range_max"),  # inverted limits: every return read as nothing
+    (0.05, 0.05, -0.1, 0.3, "need 0 <= range_min"),
+], ids=["nan-range", "negative-range", "inverted-limits", "negative-min"])
+def test_an_ir_scan_that_would_read_as_free_space_is_rejected(right: float, left: float, lo: float, hi: float,
+                                                              message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        convert.ir_from_scan(_ir(right, left, lo, hi))

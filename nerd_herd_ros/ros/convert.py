@@ -36,9 +36,16 @@ def ir_scan(stamp: Time, frame: str, ranges: np.ndarray, half_angle: float, rang
 
 
 def ir_from_scan(msg: LaserScan) -> np.ndarray:
-    """``[left, right]`` ranges from a 2-beam IR scan; values beyond range_max or NaN read as nothing (inf).
+    """``[left, right]`` ranges from a 2-beam IR scan, read as REP 117 defines them, leaning to safety.
 
-    Raises ValueError for a scan without 2 beams or with a NaN range_min / range_max.
+    ``+inf`` and returns beyond ``range_max`` read as nothing (``inf``).
+    ``-inf`` ("too close", REP 117) and finite returns below ``range_min``
+    read as an obstacle at ``range_min``: REP 117 would discard the latter,
+    but for a proximity sensor a return nearer than it measures is an
+    obstacle, not free space.  ValueError (the scan is dropped and counted)
+    for a scan without 2 beams, for NaN, negative or inverted range limits,
+    and for a NaN ("erroneous measurement") or negative range: either would
+    otherwise read as free space.
     """
     ranges = msg.ranges
     if len(ranges) != 2:
@@ -46,10 +53,20 @@ def ir_from_scan(msg: LaserScan) -> np.ndarray:
     lo, hi = msg.range_min, msg.range_max
     if math.isnan(lo) or math.isnan(hi):  # every reading would read as nothing
         raise ValueError(f"IR scan range_min {lo} / range_max {hi} must not be NaN")
+    if lo < 0.0 or lo > hi:
+        raise ValueError(f"IR scan range_min {lo} / range_max {hi}: need 0 <= range_min <= range_max")
     right, left = float(ranges[0]), float(ranges[1])
     # Plain floats, not numpy: two values per message, once per control tick and robot.
-    return np.array([left if math.isfinite(left) and lo <= left <= hi else math.inf,
-                     right if math.isfinite(right) and lo <= right <= hi else math.inf])
+    for name, r in (("right", right), ("left", left)):
+        if math.isnan(r) or (r < 0.0 and r != -math.inf):
+            raise ValueError(f"IR scan {name} range {r}: an erroneous or negative measurement")
+    return np.array([_ir_range(left, lo, hi), _ir_range(right, lo, hi)])
+
+
+def _ir_range(r: float, lo: float, hi: float) -> float:
+    if r < lo:  # -inf (too close) or a finite return nearer than range_min
+        return float(lo)
+    return r if r <= hi else math.inf
 
 
 def switches_msg(row: np.ndarray) -> UInt8MultiArray:
