@@ -54,6 +54,8 @@ CLOCK_JUMP = 1.0
 
 #: radio/rx messages kept for the next control tick; while no tick runs (sensors silent) older ones are dropped.
 RX_BACKLOG = 1000
+#: This many sensor pairs in a row with a stamp answered already: the driver does not stamp its ticks anew.
+REPEATS_TO_WARN = 5
 
 
 def robot_id_from_namespace(namespace: str) -> int | None:
@@ -97,6 +99,7 @@ class BehaviorNode(Node):
         self._selected: int | None = None  # the learner's last selection (learned task), kept over a restart
         self.clock_jumps = 0
         self.repeated_stamps = 0  # sensor pairs not answered: their stamp was answered already (or is late)
+        self.repeats_in_row = 0  # of them since the last answered pair
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -198,10 +201,17 @@ class BehaviorNode(Node):
         stamp = self.ir_stamp
         if stamp <= self.last_tick:
             if stamp > self.last_tick - CLOCK_JUMP:
-                self.repeated_stamps += 1
-                return  # the simulator re-sent a tick we answered already (or a late one arrived)
+                self.repeated_stamps += 1  # the simulator re-sent a tick we answered already (or a late one came)
+                self.repeats_in_row += 1
+                if self.repeats_in_row >= REPEATS_TO_WARN:
+                    self.get_logger().warning(
+                        f"{self.repeats_in_row} sensor pairs in a row stamped {stamp:.3f} s or earlier, a tick "
+                        f"answered already (the last at {self.last_tick:.3f} s): ignored. A driver must stamp each "
+                        "tick's ir with its own, increasing sensor time", throttle_duration_sec=5.0)
+                return
             self._restart_after_clock_jump(stamp)
         self.last_tick = stamp
+        self.repeats_in_row = 0
         self.last_sensor_time = self._now()
         if self.stopped_stale:
             self.get_logger().info("sensor data is back: resuming")
@@ -289,7 +299,9 @@ class BehaviorNode(Node):
             self.last_sensor_time = now
         if now - self.last_sensor_time > self.sensor_timeout:
             self.stopped_stale = True
-            self.get_logger().warning(f"no sensor data for {self.sensor_timeout} s: stopping")
+            why = (f"{self.repeats_in_row} sensor pairs arrived, every one stamped at or before the last answered "
+                   f"tick ({self.last_tick:.3f} s)" if self.repeats_in_row else "no sensor data")
+            self.get_logger().warning(f"no new sensor tick for {self.sensor_timeout} s ({why}): stopping")
             self.pub_cmd.publish(convert.twist_stamped(to_time(now), "base_link", 0.0, 0.0))
 
     def summary(self) -> str:

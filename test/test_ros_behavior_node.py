@@ -217,6 +217,62 @@ def test_time_going_backwards_restarts_the_controller_and_keeps_the_selection(ro
         node.destroy_node()
 
 
+class _Log:
+    """Stands in for a node's logger: records the warnings."""
+
+    def __init__(self) -> None:
+        self.warnings: list[str] = []
+
+    def warning(self, text: str, **_: object) -> None:
+        self.warnings.append(text)
+
+    def info(self, text: str, **_: object) -> None:
+        pass
+
+
+def test_a_driver_that_repeats_its_stamp_is_told_so(ros) -> None:
+    """A driver publishing every tick with the same stamp (0, say) got one answer, then silence, and the only
+    message blamed missing sensor data."""
+    from behavior_node.node import REPEATS_TO_WARN, BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    log = _Log()
+    try:
+        node.get_logger = lambda: log  # type: ignore[method-assign]
+        node.pub_cmd = _Spy()
+        for _ in range(REPEATS_TO_WARN):
+            _sensor_tick(node, 0.0)
+        assert node.ticks == 1 and node.repeats_in_row == REPEATS_TO_WARN - 1 and log.warnings == []
+        _sensor_tick(node, 0.0)
+        assert node.ticks == 1 and len(log.warnings) == 1
+        assert f"{REPEATS_TO_WARN} sensor pairs in a row stamped 0.000 s" in log.warnings[0]
+        assert "increasing sensor time" in log.warnings[0]
+        node.last_sensor_time = node._now() - 2 * node.sensor_timeout  # the watchdog then stops the robot
+        node._check_stale()
+        assert node.stopped_stale and node.pub_cmd.msgs[-1].twist.linear.x == 0.0
+        assert f"{REPEATS_TO_WARN} sensor pairs arrived, every one stamped at or before" in log.warnings[-1]
+        _sensor_tick(node, 0.1)  # a new stamp is answered, and the count starts again
+        assert node.ticks == 2 and node.repeats_in_row == 0 and not node.stopped_stale
+    finally:
+        node.destroy_node()
+
+
+def test_silence_is_reported_as_no_sensor_data(ros) -> None:
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    log = _Log()
+    try:
+        node.get_logger = lambda: log  # type: ignore[method-assign]
+        node.pub_cmd = _Spy()
+        _sensor_tick(node, 5.0)
+        node.last_sensor_time = node._now() - 2 * node.sensor_timeout
+        node._check_stale()
+        assert node.stopped_stale and "(no sensor data): stopping" in log.warnings[-1]
+    finally:
+        node.destroy_node()
+
+
 def test_conditions_are_repeated_for_a_learner_that_starts_later(ros) -> None:
     from behavior_node.node import BehaviorNode
 
