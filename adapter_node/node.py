@@ -83,7 +83,7 @@ from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
 
-ARENA_FRAME = "arena"
+ARENA_FRAME = topics.ARENA_FRAME
 SENSOR_PUB_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 POSE_SOURCES = ("odometry", "pose", "pose_with_covariance")

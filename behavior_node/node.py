@@ -100,6 +100,7 @@ class BehaviorNode(Node):
         self.clock_jumps = 0
         self.repeated_stamps = 0  # sensor pairs not answered: their stamp was answered already (or is late)
         self.repeats_in_row = 0  # of them since the last answered pair
+        self.warned_frame = False  # a position in another frame than the arena's was reported
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -169,6 +170,11 @@ class BehaviorNode(Node):
         if (q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.0, 0.0):  # no heading (adapter_node drops these too)
             self._reject("position", ValueError("zero quaternion: the pose has no orientation"))
             return
+        if msg.header.frame_id != topics.ARENA_FRAME and not self.warned_frame:
+            self.warned_frame = True
+            self.get_logger().warning(f"position arrives in frame {msg.header.frame_id!r}, not the contract's "
+                                      f"{topics.ARENA_FRAME!r} (origin at the arena's lower-left corner): read as "
+                                      "arena coordinates all the same (said once)")
         self.pose[0] = pose
         self.pose_t[0] = to_seconds(msg.header.stamp)
         self.pose_new = True

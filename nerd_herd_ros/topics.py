@@ -27,6 +27,8 @@ class Topic:
     per_robot: bool = True
 
 
+#: frame_id of every arena-frame message: origin at the arena's lower-left corner, x right, y up, metres.
+ARENA_FRAME = "arena"
 IR = "ir"
 SWITCHES = "switches"
 POSITION = "position"
@@ -63,7 +65,7 @@ TOPICS: tuple[Topic, ...] = (
           "ground_right (ground = 1 while the down-pointing IR sees the floor), plus element 10 = holding "
           "(gripper/magnet reports a puck)."),
     Topic(POSITION, "geometry_msgs/msg/PoseWithCovarianceStamped", "robot->controller", SENSOR_QOS,
-          "radio.position_rate (1 Hz)", "arena",
+          "radio.position_rate (1 Hz)", ARENA_FRAME,
           "Radio-triangulated position estimate with heading; noisy, with occasional large jumps."),
     Topic(RADIO_RX, "std_msgs/msg/UInt8MultiArray", "robot->controller", SENSOR_QOS, "when packets arrive",
           "-", "Radio packets received this tick, concatenated 9-byte packets (see nerd_herd_ros/radio.py)."),

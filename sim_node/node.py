@@ -44,7 +44,7 @@ from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.simulator import Simulator
 from nerd_herd_ros.sim.watchdog import CommandWatchdog
 
-FRAME = "arena"
+FRAME = topics.ARENA_FRAME
 SENSOR_PUB_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # Reliable so that both best-effort (rclpy's TimeSource) and reliable subscribers match.

@@ -257,6 +257,27 @@ def test_a_driver_that_repeats_its_stamp_is_told_so(ros) -> None:
         node.destroy_node()
 
 
+def test_a_position_in_another_frame_is_read_and_reported_once(ros) -> None:
+    import numpy as np
+
+    from behavior_node.node import BehaviorNode
+    from nerd_herd_ros.ros import convert
+    from nerd_herd_ros.ros.stamps import to_time
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    log = _Log()
+    try:
+        node.get_logger = lambda: log  # type: ignore[method-assign]
+        node._on_pose(convert.pose_msg(to_time(1.0), "arena", np.array([1.0, 2.0, 0.5]), 0.05, 0.1))
+        assert log.warnings == []
+        for k in range(3):
+            node._on_pose(convert.pose_msg(to_time(2.0 + k), "map", np.array([1.5, 2.5, 0.0]), 0.05, 0.1))
+        assert len(log.warnings) == 1 and "frame 'map', not the contract's 'arena'" in log.warnings[0]
+        assert node.pose[0].tolist() == pytest.approx([1.5, 2.5, 0.0]) and node.rejected["position"] == 0
+    finally:
+        node.destroy_node()
+
+
 def test_silence_is_reported_as_no_sensor_data(ros) -> None:
     from behavior_node.node import BehaviorNode
 
