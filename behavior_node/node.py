@@ -101,6 +101,8 @@ class BehaviorNode(Node):
         self.repeated_stamps = 0  # sensor pairs not answered: their stamp was answered already (or is late)
         self.repeats_in_row = 0  # of them since the last answered pair
         self.warned_frame = False  # a position in another frame than the arena's was reported
+        self._switches_of_dropped_scan = False  # the next switches message belongs to a dropped ir scan
+        self.unpaired_switches = 0  # switches messages dropped with their tick's scan
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -146,17 +148,27 @@ class BehaviorNode(Node):
             self.ir = convert.ir_from_scan(msg)[None, :]
         except ValueError as exc:
             self._reject("ir", exc)
+            # The tick's switches must not pair with the next tick's scan: drop them if they came first,
+            # else the next switches message (a driver publishes a tick's switches after its ir).
+            self._switches_of_dropped_scan = not self.fresh_sw
+            self.fresh_ir = self.fresh_sw = False
             return
+        self._switches_of_dropped_scan = False
         self.ir_stamp = to_seconds(msg.header.stamp)
         self.ir_stamp_msg = msg.header.stamp  # echoed exactly in cmd_vel (a float loses ns at wall-clock times)
         self.fresh_ir = True
         self._maybe_tick()
 
     def _on_switches(self, msg: UInt8MultiArray) -> None:
+        if self._switches_of_dropped_scan:  # this tick's scan was dropped: so are its switches
+            self._switches_of_dropped_scan = False
+            self.unpaired_switches += 1
+            return
         try:
             self.switches = convert.switches_from_msg(msg)[None, :]
         except ValueError as exc:
             self._reject("switches", exc)
+            self.fresh_ir = False  # that tick's scan must not pair with the next tick's switches
             return
         self.fresh_sw = True
         self._maybe_tick()
@@ -314,7 +326,8 @@ class BehaviorNode(Node):
         accepted, rejected = self._packets()
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
                 f"{accepted} rejected {rejected}, dropped messages {self.rejected}, "
-                f"{self.repeated_stamps} sensor pairs with an answered stamp ignored, {self.clock_jumps} clock jumps")
+                f"{self.repeated_stamps} sensor pairs with an answered stamp ignored, {self.unpaired_switches} "
+                f"switches dropped with their scan, {self.clock_jumps} clock jumps")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

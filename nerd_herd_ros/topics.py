@@ -63,7 +63,8 @@ TOPICS: tuple[Topic, ...] = (
           "The ten binary sensors, 0/1, one per element, order given by layout.dim[0].label: bump_left, bump_right, "
           "bump_rear_left, bump_rear_right, fork_tip_left, fork_tip_right, beam_jaw, beam_throat, ground_left, "
           "ground_right (ground = 1 while the down-pointing IR sees the floor), plus element 10 = holding "
-          "(gripper/magnet reports a puck)."),
+          "(gripper/magnet reports a puck). No stamp: a driver publishes each tick's switches right after its ir, "
+          "which they pair with (a scan behavior_node drops takes its switches with it)."),
     Topic(POSITION, "geometry_msgs/msg/PoseWithCovarianceStamped", "robot->controller", SENSOR_QOS,
           "radio.position_rate (1 Hz)", ARENA_FRAME,
           "Radio-triangulated position estimate with heading; noisy, with occasional large jumps."),

@@ -278,6 +278,55 @@ def test_a_position_in_another_frame_is_read_and_reported_once(ros) -> None:
         node.destroy_node()
 
 
+def _pair(node, t: float, bump: bool = False, scan_ok: bool = True, switches_ok: bool = True,
+          switches_first: bool = False) -> None:
+    import numpy as np
+
+    from nerd_herd_ros.ros import convert
+    from nerd_herd_ros.ros.stamps import to_time
+
+    sw = np.zeros(11, dtype=np.uint8)
+    sw[8:10] = 1  # ground sensed
+    sw[0] = int(bump)
+    scan = convert.ir_scan(to_time(t), "base_link", np.array([math.inf, math.inf]), 0.3, 0.3)
+    if not scan_ok:
+        scan.ranges = [0.1, 0.1, 0.1]  # three beams: dropped
+    switches = convert.switches_msg(sw)
+    if not switches_ok:
+        switches.data = bytes(3)  # three elements: dropped
+    first, second = (node._on_switches, node._on_ir) if switches_first else (node._on_ir, node._on_switches)
+    first(switches if switches_first else scan)
+    second(scan if switches_first else switches)
+
+
+@pytest.mark.parametrize("case", ["scan", "switches", "scan-after-its-switches"])
+def test_a_dropped_message_does_not_shift_the_pairing(ros, case: str) -> None:
+    """A tick whose scan (or switches) was dropped used to leave its other half to pair with the next tick's:
+    every later tick then ran on the previous tick's switches (a bump answered a tick late)."""
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    seen: list[tuple[float, bool]] = []
+    step = node.ctrl.step
+
+    def spy(obs):  # noqa: ANN001, ANN202
+        seen.append((round(obs.t, 3), bool(obs.bump[0, 0])))
+        return step(obs)
+
+    try:
+        node.ctrl.step = spy  # type: ignore[method-assign]
+        _pair(node, 1.0)
+        _pair(node, 1.1, bump=True, scan_ok=case == "switches", switches_ok=case != "switches",
+              switches_first=case == "scan-after-its-switches")
+        for k, t in enumerate((1.2, 1.3, 1.4)):
+            _pair(node, t, bump=k == 1)
+        assert seen == [(1.0, False), (1.2, False), (1.3, True), (1.4, False)]  # each tick with its own switches
+        assert sum(node.rejected.values()) == 1
+        assert node.unpaired_switches == (1 if case == "scan" else 0)
+    finally:
+        node.destroy_node()
+
+
 def test_silence_is_reported_as_no_sensor_data(ros) -> None:
     from behavior_node.node import BehaviorNode
 
