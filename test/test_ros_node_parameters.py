@@ -118,11 +118,57 @@ def test_the_adapter_and_the_relay_name_undeclared_parameters_too(ros, kind: str
         node.destroy_node()
 
 
+@pytest.mark.parametrize(("argv", "names"), [
+    (["sim_node", "--ros-args", "-p", "robots:=2", "--param", "arena.width:=4"], {"robots", "arena.width"}),
+    (["sim_node", "-p", "robots:=2"], set()),  # not a ROS argument
+    (["sim_node", "--ros-args", "-p", "sim_node:robots:=2", "-p", "behavior_node:task:=forage"], {"robots"}),
+    (["sim_node", "--ros-args", "-p", "/robot_0/sim_node:seed:=3"], {"seed"}),
+    (["sim_node", "--ros-args", "--params-file", "w.yaml", "-r", "__ns:=/x", "--", "-p", "a:=1"], set()),
+    (["sim_node", "--ros-args", "-p"], set()),
+])
+def test_the_command_line_parameters_given_to_a_node(argv: list[str], names: set[str], ros) -> None:
+    from nerd_herd_ros.ros.params import command_line_parameters
+
+    assert command_line_parameters(argv, "sim_node") == names
+
+
+@pytest.mark.parametrize(("kind", "argv", "given", "ignored", "owner"), [
+    # -p robots:=2 to sim_node: robots is the radio relay's parameter; sim_node's robot count is robots.count
+    ("sim", ["sim_node", "--ros-args", "-p", "robots:=2"], {"robots": 2}, ["robots"],
+     "radio_relay; did you mean robots.count?"),
+    ("behavior", ["behavior_node", "--ros-args", "-p", "max_speed:=0.05"], {"max_speed": 0.05}, ["max_speed"],
+     "adapter_node; did you mean motion.max_speed?"),
+    ("behavior", ["behavior_node", "--ros-args", "--params-file", "all.yaml"], {"max_speed": 0.05}, [], ""),
+])
+def test_another_nodes_parameter_given_with_p_is_reported(ros, kind: str, argv: list[str], given: dict[str, Any],
+                                                          ignored: list[str], owner: str) -> None:
+    from nerd_herd_ros.ros.params import warn_undeclared
+
+    node = _node(ros, kind, given)
+    warnings: list[str] = []
+
+    class Log:
+        def warning(self, text: str) -> None:
+            warnings.append(text)
+
+    try:
+        node.get_logger = lambda: Log()  # type: ignore[method-assign]
+        assert warn_undeclared(node, argv) == ignored
+        if ignored:
+            assert len(warnings) == 1 and f"{ignored[0]} (a parameter of {owner})" in warnings[0]
+        else:
+            assert warnings == []
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize(("unknown", "declared", "text"), [
     (["tsak"], ["task", "seed"], "tsak (did you mean task?)"),
     (["arena.widht"], ["arena.width", "arena.height"], "arena.widht (did you mean arena.width?)"),
     (["zzz"], ["task", "seed"], "zzz"),
     (["tsak", "sed"], ["task", "seed"], "tsak (did you mean task?), sed (did you mean seed?)"),
+    (["robots"], ["seed", "robots.count", "robots.mass"], "robots (did you mean robots.count?)"),  # declared first
+    (["max_speed"], ["motion.max_speed", "max_sped"], "max_speed (did you mean motion.max_speed?)"),
 ])
 def test_the_ignored_parameters_line_suggests_the_nearest_declared_name(unknown: list[str], declared: list[str],
                                                                       text: str, ros) -> None:

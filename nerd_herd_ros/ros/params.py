@@ -15,13 +15,17 @@ ROS ignores a parameter given to a node that the node never declares (a
 misspelt ``-p tsak:=forage`` or params-file key); every node ends its start-up
 with :func:`warn_undeclared`, which logs those names once, with the nearest
 declared name, and returns them (the node keeps them as
-``ignored_parameters``).
+``ignored_parameters``).  Another node's parameter is reported too when the
+command line's ``-p`` gave it to this node (``-p robots:=2`` to sim_node,
+whose count is ``robots.count``), but not from a params file, which one
+``/**:`` section may share between every node.
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+import sys
+from collections.abc import Iterable, Sequence
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -100,18 +104,32 @@ def declare_value(node: Node, name: str, default: Any, description: str, *,
     return check_value(name, value, default, low, high, choices)
 
 
+def suggestion(name: str, declared: Iterable[str]) -> str | None:
+    """The declared name ``name`` most likely meant: one it is a dotted part of (``robots`` -> the first
+    declared ``robots.*``, ``max_speed`` -> ``motion.max_speed``), else the closest spelling, else None."""
+    known = list(declared)
+    part = [k for k in known if k.startswith(f"{name}.") or k.endswith(f".{name}")]
+    if part:
+        return part[0]
+    close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def undeclared_text(unknown: Iterable[str], declared: Iterable[str]) -> str:
     """One line naming the ignored parameters, each with the nearest declared name if one is close."""
-    known = sorted(declared)
+    known = list(declared)
     parts = []
     for name in unknown:
-        close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-        parts.append(f"{name} (did you mean {close[0]}?)" if close else name)
+        close = suggestion(name, known)
+        parts.append(f"{name} (did you mean {close}?)" if close else name)
     return ", ".join(parts)
 
 
-def package_parameter_names() -> frozenset[str]:
-    """Every parameter some node of this package declares: one ``/**:`` params file may serve them all."""
+def package_parameters() -> dict[str, tuple[str, ...]]:
+    """Every parameter some node of this package declares, with the nodes that declare it.
+
+    One ``/**:`` params file may serve them all.
+    """
     from adapter_node.node import PARAMETERS as ADAPTER
     from adapter_node.radio_relay import PARAMETERS as RELAY
     from behavior_node.node import NODE_PARAMETERS as BEHAVIOR
@@ -121,29 +139,75 @@ def package_parameter_names() -> frozenset[str]:
     from nerd_herd_ros.sim.config import SimConfig
     from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM
 
-    names = {*ADAPTER, *RELAY, *BEHAVIOR, *LEARNER, *SIM}
-    for cls in (SimConfig, BehaviorParams, LearnerParams):
-        names.update(spec.name for spec in leaf_specs(cls))
-    return frozenset(names)
+    owners: dict[str, list[str]] = {}
+    groups = (("adapter_node", ADAPTER), ("radio_relay", RELAY), ("behavior_node", BEHAVIOR),
+              ("learner_node", LEARNER), ("sim_node", SIM),
+              ("sim_node", [spec.name for spec in leaf_specs(SimConfig)]),
+              ("behavior_node", [spec.name for spec in leaf_specs(BehaviorParams)]),
+              ("learner_node", [spec.name for spec in leaf_specs(LearnerParams)]))
+    for node_name, names in groups:
+        for name in names:
+            owners.setdefault(name, [])
+            if node_name not in owners[name]:
+                owners[name].append(node_name)
+    return {name: tuple(nodes) for name, nodes in owners.items()}
 
 
-def warn_undeclared(node: Node) -> list[str]:
-    """Log (once, as a warning) the parameters given to ``node`` that no node of this package declares.
+def package_parameter_names() -> frozenset[str]:
+    """Every parameter some node of this package declares."""
+    return frozenset(package_parameters())
 
-    Returns their names.  Call it after the node has declared every
-    parameter.  The overrides are what rclpy collected from ``--params-file``,
-    ``-p`` and ``parameter_overrides``; a name another node of the package
-    declares (a world parameter in the ``/**:`` file a launch gives every
-    node) is not reported.
+
+def command_line_parameters(argv: Sequence[str], node_name: str) -> set[str]:
+    """The names that ``-p`` / ``--param`` rules in ``argv``'s ROS arguments give the node ``node_name``.
+
+    A rule ``name:=value`` applies to every node of the process, ``node:name:=value`` only to ``node``.
+    """
+    names: set[str] = set()
+    ros_args = False
+    args = list(argv)
+    for k, arg in enumerate(args):
+        if arg == "--ros-args":
+            ros_args = True
+        elif arg == "--":
+            ros_args = False
+        elif ros_args and arg in ("-p", "--param") and k + 1 < len(args):
+            rule, sep, _ = args[k + 1].partition(":=")
+            if not sep:
+                continue
+            target, colon, name = rule.rpartition(":")
+            if not colon or target.strip("/").split("/")[-1] == node_name:
+                names.add(name)
+    return names
+
+
+def warn_undeclared(node: Node, argv: Sequence[str] | None = None) -> list[str]:
+    """Log (once, as a warning) the parameters given to ``node`` that it ignores, and return their names.
+
+    Call it after the node has declared every parameter.  The overrides are
+    what rclpy collected from ``--params-file``, ``-p`` and
+    ``parameter_overrides``.  A name another node of the package declares (a
+    world parameter in the ``/**:`` file a launch gives every node) is not
+    reported unless a ``-p`` of the command line (``argv``, default
+    ``sys.argv``) gave it to this node.
     """
     overrides = getattr(node, "_parameter_overrides", {})
     undeclared = [name for name in overrides if not node.has_parameter(name)]
     if not undeclared:
         return []
-    siblings = package_parameter_names()
-    unknown = sorted(name for name in undeclared if name not in siblings)
+    owners = package_parameters()
+    targeted = command_line_parameters(sys.argv if argv is None else argv, node.get_name())
+    unknown = sorted(name for name in undeclared if name not in owners or name in targeted)
     if unknown:
         declared = node.get_parameters_by_prefix("").keys()
+        texts = []
+        for name in unknown:
+            if name in owners:
+                close = suggestion(name, declared)
+                texts.append(f"{name} (a parameter of {' and '.join(owners[name])}"
+                             + (f"; did you mean {close}?)" if close else ")"))
+            else:
+                texts.append(undeclared_text([name], declared))
         node.get_logger().warning(
-            f"ignoring {len(unknown)} parameter(s) this node does not declare: {undeclared_text(unknown, declared)}")
+            f"ignoring {len(unknown)} parameter(s) this node does not declare: {', '.join(texts)}")
     return unknown
