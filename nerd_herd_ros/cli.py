@@ -9,7 +9,9 @@ matplotlib) inside ``func`` so ``nerd_herd --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
 
 from nerd_herd_ros.bag.reader import BagReadError
@@ -52,6 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where a command maps it (exit_code 143)
         code = int(getattr(exc, "exit_code", 130))
         print(f"nerd_herd {args.command}: {'terminated' if code == 143 else 'interrupted'}", file=sys.stderr)
+        if argv is None:  # the program itself (not a caller's main([...])): it has stopped and only exits now
+            # A further Ctrl-C (a terminal's second one) would find the exiting interpreter's default
+            # action and end it as killed by SIGINT instead of with this exit status.
+            with contextlib.suppress(ValueError):  # not the main thread
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
         return code
     except (BagError, BagReadError) as exc:  # the message names the bag / file
         print(f"nerd_herd {args.command}: {exc}", file=sys.stderr)

@@ -38,3 +38,98 @@ def test_sigterm_during_a_run_leaves_no_partial_directory(tmp_path: Path, jobs: 
     assert proc.returncode == 143, err
     assert "nerd_herd experiment: terminated" in err and "Traceback" not in err
     assert list(out.iterdir()) == [] if out.exists() else True  # no partial, no half-written result
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize(("signals", "code", "word"), [
+    ([signal.SIGTERM], 143, "terminated"),  # timeout(1), systemd, kill -- -PGID: the workers get it too
+    ([signal.SIGINT, signal.SIGINT], 130, "interrupted"),  # Ctrl-C twice at a terminal
+    ([signal.SIGINT, signal.SIGINT, signal.SIGINT], 130, "interrupted"),
+], ids=["group-sigterm", "double-ctrl-c", "triple-ctrl-c"])
+def test_signals_to_the_whole_process_group_stop_the_run_and_its_workers(tmp_path: Path, signals: list[int],
+                                                                        code: int, word: str) -> None:
+    """SIGTERM to the group gave a BrokenProcessPool traceback and exit 1; a second Ctrl-C during the pool's
+    shutdown hung the process for ever (a third left an orphaned worker)."""
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nerd_herd_ros.cli", "experiment", "following", "--out", str(out), "--trials", "50",
+         "--duration", "300", "--jobs", "2", "--quiet"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    pgid = proc.pid
+    try:
+        deadline = time.monotonic() + 60.0
+        while not list(out.glob(".following.partial-*")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the run never started"
+            time.sleep(0.05)
+        time.sleep(1.5)  # the workers are running trials
+        for k, sig in enumerate(signals):
+            if k:
+                time.sleep(0.3)
+            os.killpg(pgid, sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(pgid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == code, err
+    assert f"nerd_herd experiment: {word}" in err and "Traceback" not in err, err
+    deadline = time.monotonic() + 10.0
+    while _group_alive(pgid) and time.monotonic() < deadline:  # the workers are gone too
+        time.sleep(0.05)
+    assert not _group_alive(pgid), "a worker process outlived the run"
+    assert not out.exists() or list(out.iterdir()) == []
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to find the workers")
+def test_a_worker_killed_from_outside_ends_the_run_with_one_line(tmp_path: Path) -> None:
+    """A worker killed by the OOM killer (here SIGKILL) gave a BrokenProcessPool traceback."""
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nerd_herd_ros.cli", "experiment", "following", "--out", str(out), "--trials", "50",
+         "--duration", "300", "--jobs", "2", "--quiet"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (list(out.glob(".following.partial-*")) and _children(proc.pid)):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the run never started"
+            time.sleep(0.05)
+        time.sleep(1.0)
+        os.kill(_children(proc.pid)[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 1, err
+    assert "a trial worker process died abruptly" in err and "Traceback" not in err, err
+    deadline = time.monotonic() + 10.0
+    while _group_alive(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _group_alive(proc.pid)
+    assert not out.exists() or list(out.iterdir()) == []

@@ -23,9 +23,10 @@ from nerd_herd_ros.commands.argtypes import positive_int
 def sigterm_as_interrupt() -> Iterator[None]:
     """While running, SIGTERM to this process unwinds it like Ctrl-C (exit 143) instead of killing it outright.
 
-    Killed outright, a run would leave its hidden ``.NAME.partial-PID`` directory behind.  Forked
-    trial workers inherit the handler; in them it restores the default action and re-sends the
-    signal, so a worker still just dies.
+    Killed outright, a run would leave its hidden ``.NAME.partial-PID`` directory behind.  Trial
+    workers restore the default action as they start (``runner._worker_init``); a process forked
+    before that, or by other code, that inherits the handler restores it and re-sends the signal,
+    so it still just dies.
     """
     from nerd_herd_ros.experiments import runner
 
@@ -151,11 +152,15 @@ def run(args: argparse.Namespace) -> int:
             _refresh_report(args.out, args.name)
         return 0
     with sigterm_as_interrupt():
-        if args.name == "all":
-            runner.run_many(experiments, **kwargs)
-        else:
-            runner.run(experiments[0], **kwargs)
-            _refresh_report(args.out, args.name)
+        try:
+            if args.name == "all":
+                runner.run_many(experiments, **kwargs)
+            else:
+                runner.run(experiments[0], **kwargs)
+                _refresh_report(args.out, args.name)
+        except runner.WorkerDied as exc:
+            print(f"nerd_herd experiment: {exc}", file=sys.stderr)
+            return 1
     return 0
 
 

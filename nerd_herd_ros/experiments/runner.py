@@ -26,6 +26,7 @@ experiments' directories after one of them was run (or reanalysed) alone.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import csv
 import json
 import math
@@ -33,10 +34,11 @@ import multiprocessing
 import os
 import re
 import shutil
+import signal
 import sys
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -276,6 +278,10 @@ class Terminated(KeyboardInterrupt):
     exit_code = 143
 
 
+class WorkerDied(RuntimeError):
+    """A trial worker process ended without a result (killed from outside, out of memory)."""
+
+
 _STOP = threading.Event()
 _WAITING_ON_POOL = threading.Event()  # execute() runs the trials in worker processes (not in this thread)
 
@@ -301,11 +307,76 @@ def _check_stop() -> None:
         raise Terminated()
 
 
+#: Seconds a worker is given to die after SIGTERM before it is killed; and for the pool's manager thread to end.
+WORKER_GRACE = 5.0
+
+
+def _worker_init() -> None:
+    """Trial workers ignore SIGINT and die at once of SIGTERM, with no Python handler of either.
+
+    Ctrl-C at a terminal reaches the whole process group, and only the parent decides what stops (a
+    KeyboardInterrupt inside a worker would break the pool's queues); SIGTERM (the parent's stop, or the
+    group's) kills a worker even inside a long C call, such as numba compiling a kernel.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _pool(jobs: int) -> cf.ProcessPoolExecutor:
     # fork where the platform has it: workers start at once and experiments defined in a script
     # (no ``if __name__ == "__main__"`` guard) work; spawn elsewhere
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method))
+    return cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method),
+                                  initializer=_worker_init)
+
+
+@contextlib.contextmanager
+def sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while the body runs (in the main thread; elsewhere signals cannot be set): a clean-up
+    that a second Ctrl-C interrupted left worker processes or a partial directory behind."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Stop a pool whose run is abandoned: cancel what has not started, end the workers, reap them.
+
+    ``shutdown(wait=True)`` would wait for the running trials; interrupted there by a second Ctrl-C, it
+    left the workers without their sentinels and the interpreter's exit hook waited for them forever.
+    """
+    with sigint_ignored():
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.terminate()
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.join(WORKER_GRACE)
+                if proc.is_alive():
+                    proc.kill()
+                    proc.join(WORKER_GRACE)
+        manager = getattr(pool, "_executor_manager_thread", None)
+        if manager is not None:
+            manager.join(WORKER_GRACE)
+
+
+def _result(fut: cf.Future) -> tuple[int, int, dict[str, Any], tuple[float, float]]:
+    """A finished trial's result; a pool broken by a stop is the stop, one broken otherwise a one-line error."""
+    try:
+        return fut.result()
+    except cf.BrokenExecutor as exc:
+        # SIGTERM to the process group kills the workers too, maybe before this process's handler has run
+        if _STOP.wait(0.5):
+            raise Terminated() from None
+        raise WorkerDied("a trial worker process died abruptly (killed, or out of memory?); no results were "
+                         "kept") from exc
 
 
 def execute(experiment: Experiment, tasks: Sequence[Task], jobs: int = DEFAULT_JOBS,
@@ -324,21 +395,21 @@ def execute(experiment: Experiment, tasks: Sequence[Task], jobs: int = DEFAULT_J
                 bar.advance()
         else:
             _WAITING_ON_POOL.set()  # from before the workers fork (a signal during a fork must not raise)
-            with _pool(jobs) as pool:
+            pool = _pool(jobs)
+            try:
                 futures = [pool.submit(_run_task, experiment, task) for task in tasks]
-                try:
-                    pending = set(futures)
-                    while pending:
-                        _check_stop()
-                        done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
-                        for fut in done:
-                            c, k, metrics, dt = fut.result()
-                            results[(c, k)] = (metrics, dt)
-                            bar.advance()
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
-                    raise
+                pending = set(futures)
+                while pending:
+                    _check_stop()
+                    done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                    for fut in done:
+                        c, k, metrics, dt = _result(fut)
+                        results[(c, k)] = (metrics, dt)
+                        bar.advance()
+            except BaseException:
+                _stop_pool(pool)
+                raise
+            pool.shutdown(wait=True)
     finally:
         _WAITING_ON_POOL.clear()
         bar.close()
@@ -412,14 +483,16 @@ def run(experiment: Experiment, out: str | Path = "results", seed: int = 0, jobs
         rows_written = True
         analysis, section = _finish(experiment, protocol, rows, seed, work, trials_elapsed, used_jobs, start)
         _replace_dir(work, out_dir)
-    except BaseException:
-        if rows_written and work.is_dir():  # the trials finished: keep them for --reanalyse, never delete them
-            kept = _keep_unanalysed(work, out_dir)
-            print(f"nerd_herd experiment: the analysis of {experiment.name} failed; its {len(tasks)} trials' "
-                  f"results are kept in {kept} (move it to {out_dir} and run `nerd_herd experiment "
-                  f"{experiment.name} --reanalyse --out {out}` once the cause is fixed)", file=sys.stderr)
-        else:
-            shutil.rmtree(work, ignore_errors=True)
+    except BaseException as exc:
+        with sigint_ignored():  # a second Ctrl-C must not leave the partial directory behind
+            if rows_written and work.is_dir():  # the trials finished: keep them for --reanalyse, never delete
+                kept = _keep_unanalysed(work, out_dir)
+                what = "was interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+                print(f"nerd_herd experiment: the analysis of {experiment.name} {what}; its {len(tasks)} trials' "
+                      f"results are kept in {kept} (move it to {out_dir} and run `nerd_herd experiment "
+                      f"{experiment.name} --reanalyse --out {out}` once the cause is fixed)", file=sys.stderr)
+            else:
+                shutil.rmtree(work, ignore_errors=True)
         raise
     elapsed = time.perf_counter() - start
     files += ["config.json", "section.md", "summary.json", *analysis.figures, *analysis.files]
