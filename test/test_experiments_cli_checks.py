@@ -147,3 +147,27 @@ def test_an_option_a_trial_refuses_exits_2_without_a_traceback(tmp_path: Path, m
     assert "invalid configuration" in err and "arena.width: -1.0 is outside the allowed range" in err, err
     assert re.search(r"trial [01] of cell 0 refused", err) and "Traceback" not in err  # either may fail first
     assert not (out / "refusing").exists() and list(out.iterdir()) == []  # nothing half written
+
+
+IMPOSSIBLE_STARTS = [
+    (["following", "--set", "spacing=400"], "the options put robot 0 where it cannot start"),
+    (["dispersion", "--set", "sizes=[3]", "--set", "spacing=400"], "the options put robot 0 where it cannot start"),
+    (["homing", "--set", "sizes=[1]", "--set", "start_margin=100"], "cannot place 1 robots"),
+    (["homing", "--set", "sizes=[3]", "--set", "start_clearance=100"], "cannot place 3 robots 100.0 m apart"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), IMPOSSIBLE_STARTS, ids=[" ".join(a[0]) for a in IMPOSSIBLE_STARTS])
+def test_options_in_range_that_leave_no_start_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                     args: list[str], message: str) -> None:
+    """Each value is within its own range, but together they put a robot outside the arena: a traceback
+    (RuntimeError, exit 1) before, now the trial's configuration is refused like any other."""
+    from nerd_herd_ros.cli import main
+
+    out = tmp_path / "out"
+    code = main(["experiment", args[0], "--out", str(out), "--trials", "1", "--duration", "5", "--jobs", "1",
+                 "--quiet", *args[1:]])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "refused its configuration" in err and message in err and "Traceback" not in err, err
+    assert not out.exists() or list(out.iterdir()) == []

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from nerd_herd_ros.params import ConfigError
+
 from . import stats
 from .common import column, distances, group_count, own_rng, place, plt, select  # noqa: F401 (re-exported)
 from .stats import cell_text, fmt, fmt_p, holm, trend  # noqa: F401 (re-exported)
@@ -110,7 +112,9 @@ def sample_starts(rng: np.random.Generator, n: int, arena: float, clearance: flo
     while placed < n:
         tries += 1
         if tries > 20000 * max(n, 1):
-            raise ValueError(f"cannot place {n} robots {clearance} m apart in a {arena} m arena")
+            raise ConfigError(f"cannot place {n} robots {clearance} m apart, {wall} m from the walls, in a "
+                              f"{arena} m arena" + (f" outside the excluded region (margin {exclude_margin} m)"
+                                                    if exclude is not None else ""))
         x, y = rng.uniform(wall, arena - wall, size=2)
         if exclude is not None:
             x0, y0, x1, y1 = exclude

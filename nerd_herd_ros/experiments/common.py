@@ -36,9 +36,18 @@ def own_rng(seed: int, key: int) -> np.random.Generator:
 
 
 def place(sim: Any, poses: np.ndarray) -> Any:
-    """Put every robot at ``poses`` ``(n, 3)`` (before the first step) and return the new observation."""
+    """Put every robot at ``poses`` ``(n, 3)`` (before the first step) and return the new observation.
+
+    The poses come from the experiment's options (a spacing, a margin), so a pose outside the arena is a
+    :class:`~nerd_herd_ros.params.ConfigError` (exit 2, "check the --set options"), not a crash.
+    """
+    from nerd_herd_ros.params import ConfigError
+
     for i, (x, y, th) in enumerate(np.asarray(poses, dtype=float)):
-        sim.place_robot(i, float(x), float(y), float(th))
+        try:
+            sim.place_robot(i, float(x), float(y), float(th))
+        except ValueError as exc:
+            raise ConfigError(f"the options put robot {i} where it cannot start: {exc}") from exc
     return sim.observe()
 
 
