@@ -115,17 +115,34 @@ def test_a_report_this_tool_did_not_write_is_left_alone(tmp_path: Path, capsys: 
     (lambda d: (d / "summary.json").write_text(json.dumps(
         {**json.loads((d / "summary.json").read_text()), "experiment": "scored"})), "a run of 'scored'"),
 ], ids=["no-summary", "no-section", "bad-json", "no-timing", "other-experiment"])
-def test_an_unreadable_directory_is_left_out_with_a_warning(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                                             damage: Any, message: str) -> None:
+def test_an_unreadable_directory_keeps_the_section_the_report_had(tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str],
+                                                                   damage: Any, message: str) -> None:
+    """It used to be dropped from the report, and a later rebuild (its directory back) no longer listed it."""
     out = tmp_path / "out"
     _all(out)
+    before = (out / "REPORT.md").read_text()
     capsys.readouterr()
     damage(out / "second")
+    runner.run(Scored(), out=out, seed=1, jobs=1, options={"value": 2.0}, progress=False, echo=False)
     runner.refresh_report(out, "scored")
     report = (out / "REPORT.md").read_text()
     err = capsys.readouterr().err
-    assert "second left out of" in err and message in err, err
-    assert "[scored](#scored)" in report and "[second](#second)" not in report
+    assert "keeps its earlier second section" in err and message in err, err
+    assert _section(report, "second") == _section(before, "second")  # links and all, as it was
+    row = next(line for line in before.splitlines() if line.startswith("| [second]"))
+    assert row in report and "| [scored](#scored) | reproduced |" in report
+
+
+def test_the_updated_experiment_unreadable_is_left_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    _all(out)
+    capsys.readouterr()
+    (out / "scored" / "summary.json").unlink()
+    runner.refresh_report(out, "scored")
+    report = (out / "REPORT.md").read_text()
+    assert "scored left out of" in capsys.readouterr().err  # its old section would no longer be true
+    assert "[scored](#scored)" not in report and "[second](#second)" in report
 
 
 def test_cli_single_run_and_reanalyse_update_the_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

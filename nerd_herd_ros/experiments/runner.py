@@ -631,8 +631,27 @@ class ReportEntry:
 
 #: A markdown link to a bare file name (no directory, scheme or anchor): in section.md, one of the run's files.
 _OWN_FILE_LINK = re.compile(r"\]\(([^()\s/:#]+)\)")
-#: An index row of REPORT.md: ``| [name](#name) | verdict | ...``.
+#: An index row of REPORT.md: ``| [name](#name) | verdict | trials | 12.3 s (2 workers) |``.
 _INDEX_ROW = re.compile(r"^\| \[([\w.-]+)\]\(#\1\) \|", re.MULTILINE)
+_FULL_ROW = re.compile(r"^\| \[([\w.-]+)\]\(#\1\) \| ([^|]+?) \| (\d+) \| ([\d.]+) s \((\d+) workers\) \|$",
+                       re.MULTILINE)
+
+
+def _report_entries(text: str) -> dict[str, ReportEntry]:
+    """The entries REPORT.md ``text`` shows, read back from its index and sections (links already resolved)."""
+    out = {}
+    for m in _FULL_ROW.finditer(text):
+        name = m.group(1)
+        anchor = f'<a id="{name}"></a>\n\n'
+        start = text.find(anchor)
+        if start < 0:
+            continue
+        start += len(anchor)
+        end = text.find('\n<a id="', start)
+        body = (text[start:] if end < 0 else text[start:end])[:-1]
+        out[name] = ReportEntry(name, m.group(2), int(m.group(3)), float(m.group(4)), int(m.group(5)), body,
+                                float(m.group(4)))
+    return out
 
 
 def report_markdown(results: Sequence[RunResult | ReportEntry], total: float, rebuilt: bool = False) -> str:
@@ -673,29 +692,35 @@ def refresh_report(out: str | Path, updated: str) -> Path | None:
     read back from its directory (``updated`` is added at the end if it was
     not listed).  Returns the report's path, or ``None`` when there is no
     REPORT.md, or one without an index this module wrote (left as it is, with
-    a warning).  An experiment whose directory cannot be read is left out with
-    a warning naming the reason.
+    a warning).  An experiment whose directory cannot be read keeps the index
+    row and section the report had (a warning names the reason).
     """
     path = Path(out) / "REPORT.md"
     if not path.is_file():
         return None
     try:
-        names = list(dict.fromkeys(_INDEX_ROW.findall(path.read_text())))
+        text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         print(f"nerd_herd experiment: {path}: cannot read ({exc}); not updated", file=sys.stderr)
         return None
+    names = list(dict.fromkeys(_INDEX_ROW.findall(text)))
     if not names:
         print(f"nerd_herd experiment: {path} has no experiment index (not written by `nerd_herd experiment all`); "
               f"not updated: rerun `all` (or `all --reanalyse`) to rebuild it", file=sys.stderr)
         return None
     if updated not in names:
         names.append(updated)
+    earlier = _report_entries(text)
     entries = []
     for name in names:
         try:
             entries.append(ReportEntry.load(Path(out) / name))
         except ResultsError as exc:
-            print(f"nerd_herd experiment: {name} left out of {path}: {exc}", file=sys.stderr)
+            if name != updated and name in earlier:  # never lose a section: keep what the report had
+                entries.append(earlier[name])
+                print(f"nerd_herd experiment: {path} keeps its earlier {name} section: {exc}", file=sys.stderr)
+            else:
+                print(f"nerd_herd experiment: {name} left out of {path}: {exc}", file=sys.stderr)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(report_markdown(entries, sum(e.total_s for e in entries), rebuilt=True))
     os.replace(tmp, path)
