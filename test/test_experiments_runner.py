@@ -152,6 +152,19 @@ def _duplicate_row(d: Path) -> None:
     (d / "trials.jsonl").write_text("".join(lines[:1] + lines[:1] + lines[2:]))
 
 
+def _edit_rows(d: Path, edit: Any) -> None:
+    rows = [json.loads(line) for line in (d / "trials.jsonl").read_text().splitlines()]
+    for row in rows:
+        edit(row)
+    (d / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+def _edit_config(d: Path, edit: Any) -> None:
+    config = json.loads((d / "config.json").read_text())
+    edit(config)
+    (d / "config.json").write_text(json.dumps(config))
+
+
 DAMAGE = [
     ("missing directory", lambda d: shutil.rmtree(d), r"fake: no results directory"),
     ("empty directory", lambda d: [p.unlink() for p in d.iterdir()], r"config\.json: missing"),
@@ -169,6 +182,11 @@ DAMAGE = [
     ("timing.csv short row", lambda d: (d / "timing.csv").write_text("cell,trial,wall_s,cpu_s\n0\n"),
      r"timing\.csv:2: not a timing row"),
     ("broken summary.json", lambda d: (d / "summary.json").write_text("{"), r"summary\.json:1: not valid JSON"),
+    # whole rows and files, but not what the analysis reads: a KeyError traceback before
+    ("a metric gone from every row", lambda d: _edit_rows(d, lambda r: r.pop("metric")),
+     r"do not fit the fake analysis \(KeyError: 'metric'\)"),
+    ("config.json options emptied", lambda d: _edit_config(d, lambda c: c["protocol"].update(options={})),
+     r"do not fit the fake analysis \(KeyError: 'fail'\)"),
 ]
 
 

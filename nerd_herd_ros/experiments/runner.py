@@ -583,7 +583,12 @@ def reanalyse(experiment: Experiment, out: str | Path = "results", echo: bool = 
         total = float(timing["total_s"]) if "total_s" in timing else None
     except (TypeError, ValueError) as exc:
         raise ResultsError(f"{old}: not a run's summary (timing.trials_s, jobs, total_s): {exc}") from exc
-    analysis, section = _finish(experiment, protocol, rows, seed, out_dir, trials_elapsed, jobs, start, total)
+    try:
+        analysis, section = _finish(experiment, protocol, rows, seed, out_dir, trials_elapsed, jobs, start, total)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:  # rows or options the analysis cannot read
+        raise ResultsError(f"{out_dir}: its trials.jsonl or config.json do not fit the {experiment.name} analysis "
+                           f"({type(exc).__name__}: {exc}): damaged or edited files, or a run of another version "
+                           "of the experiment; rerun it") from exc
     if echo and analysis.printed:
         print(analysis.printed.rstrip())
         print(f"{experiment.name}: {analysis.verdict} (reanalysed {len(rows)} trials in {out_dir})")
