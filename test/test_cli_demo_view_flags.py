@@ -60,3 +60,13 @@ def test_view_rejects_bad_numbers_naming_the_flag(tmp_path: Path, capsys: pytest
     err = capsys.readouterr().err
     assert code == 2, err
     assert f"argument {flag}" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("extra", [["--width", "1e6"], ["--dpi", "100000"], ["--width", "100", "--dpi", "200"]])
+def test_view_refuses_a_picture_too_large_to_draw(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                  extra: list[str]) -> None:
+    """matplotlib's ValueError (image too large) or a MemoryError traceback before."""
+    code = _main(["view", str(tmp_path / "no_such_bag"), *extra])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "px wide; at most 16384 px" in err and "Traceback" not in err

@@ -44,7 +44,15 @@ def _default_prefix(bag: Path) -> Path:
     return bag.parent / f"{stem}_rtv"
 
 
+#: The widest picture drawn, in pixels (--width times --dpi): beyond it matplotlib fails or memory runs out.
+MAX_PIXELS = 16384
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.width * args.dpi > MAX_PIXELS:
+        print(f"nerd_herd view: --width {args.width:g} in at --dpi {args.dpi:g} is {args.width * args.dpi:.0f} px "
+              f"wide; at most {MAX_PIXELS} px", file=sys.stderr)
+        return 2
     import matplotlib
 
     matplotlib.use("Agg")
