@@ -70,3 +70,14 @@ def test_view_refuses_a_picture_too_large_to_draw(tmp_path: Path, capsys: pytest
     err = capsys.readouterr().err
     assert code == 2, err
     assert "px wide; at most 16384 px" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--delay", "-1"), ("--delay", "nan"), ("--rate", "0"),
+                                             ("--rate", "-2"), ("--rate", "inf")])
+def test_play_rejects_bad_numbers_naming_the_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str], flag: str,
+                                                  value: str) -> None:
+    """A negative or NaN --delay was accepted (time.sleep then raised)."""
+    code = _main(["play", str(tmp_path / "no_such_bag"), flag, value])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"{flag}: expected" in err and "Traceback" not in err

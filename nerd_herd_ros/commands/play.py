@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from nerd_herd_ros.commands.argtypes import non_negative_float, positive_float
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -14,11 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "bag is replayed with the rest, so nodes with use_sim_time follow the recorded sim time; --clock "
         "publishes /clock from the log times instead.")
     p.add_argument("bag", help="bag directory or .mcap file")
-    p.add_argument("-r", "--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
+    p.add_argument("-r", "--rate", type=positive_float, default=1.0, help="playback speed factor (default 1.0)")
     p.add_argument("--topics", nargs="+", metavar="PATTERN", help="only these topics (patterns as for record)")
     p.add_argument("--clock", action="store_true",
                    help="publish /clock from the messages' log times (a recorded /clock is then not replayed)")
-    p.add_argument("--delay", type=float, default=0.5, metavar="SECONDS",
+    p.add_argument("--delay", type=non_negative_float, default=0.5, metavar="SECONDS",
                    help="wait this long after creating the publishers, for subscribers to match (default 0.5)")
     p.add_argument("--loop", action="store_true", help="play again and again until interrupted")
     p.set_defaults(func=run)
