@@ -327,3 +327,22 @@ def test_a_table_path_that_is_no_table_file_is_refused_unread(tmp_path: Path, ma
     assert outcome.status == "quarantined" and not os.path.lexists(path)
     save_robot(learner, 0, path)
     assert restore_or_quarantine(Learner(1, strategy="progress"), 0, path).status == "loaded"
+
+
+def test_a_symlinked_table_file_stays_a_link_to_the_saved_table(tmp_path: Path) -> None:
+    """The save replaced the link with a regular file: the table the link pointed to went stale."""
+    real = tmp_path / "store" / "robot_0.json"
+    real.parent.mkdir()
+    link = tmp_path / "robot_0.json"
+    link.symlink_to(real)
+    first = trained("progress", 1)
+    save_robot(first, 0, link)  # a dangling link: its target is created
+    assert link.is_symlink() and real.is_file()
+    second = trained("progress", 1)
+    second.observe(999.0, np.array([4]), np.zeros((1, N_EVENTS), dtype=bool), np.array([np.inf]), np.array([1.0]))
+    save_robot(second, 0, link)
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    back = Learner(1, strategy="progress")
+    load_robot(back, 0, real)
+    assert np.array_equal(back.table(), second.table()) and np.array_equal(back.visits(), second.visits())
+    assert sorted(p.name for p in real.parent.iterdir()) == ["robot_0.json"]  # no temp file left

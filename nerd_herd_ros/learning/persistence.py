@@ -196,8 +196,12 @@ def decode(data: bytes, path: str | os.PathLike[str] = "<memory>", strategy: str
 
 
 def write_snapshot(path: str | os.PathLike[str], snap: RobotSnapshot) -> None:
-    """Atomically write ``snap`` to ``path`` (temp file, fsync, ``os.replace``)."""
-    target = Path(path)
+    """Atomically write ``snap`` to ``path`` (temp file, fsync, ``os.replace``).
+
+    A ``path`` that is a symbolic link is followed: the file it points to is replaced (beside it, so the
+    rename stays atomic) and the link is kept; replacing the link itself would leave its target stale.
+    """
+    target = Path(os.path.realpath(path))
     data = encode(snap)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
