@@ -303,7 +303,26 @@ class RosYamlLoader(yaml.SafeLoader):
     YAML 1.1 (PyYAML) takes ``1e-3``, ``1.5e3`` and ``.5e1`` for strings -- its floats need a dot and a
     signed exponent -- while ROS 2's params-file parser reads them as doubles; without this a params file
     that ``ros2 run --params-file`` accepts would be refused here ("expected float, got str").
+
+    A key given twice in one mapping is an error: PyYAML keeps the last of two equal keys without a word,
+    so ``seed: 1`` then ``seed: 2`` lost the first (a ``<<`` merge may still be overridden).
     """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, yaml.Node] = {}
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                first = seen.setdefault(key, key_node)
+            except TypeError:  # an unhashable key: the base class names it
+                break
+            if first is not key_node:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"found the key {key!r} twice (first on line {first.start_mark.line + 1})", key_node.start_mark)
+        return super().construct_mapping(node, deep)
 
 
 RosYamlLoader.add_implicit_resolver(  # copies SafeLoader's resolvers: yaml.safe_load is unchanged
@@ -335,12 +354,24 @@ def load_yaml(path: str | Path) -> Any:
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from exc
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        raise ConfigError(f"{path}: {yaml_error_text(exc)}") from exc
     except RecursionError as exc:
         raise ConfigError(f"{path}: nested too deeply (or a self-referencing alias)") from exc
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
     return data
+
+
+def yaml_error_text(exc: yaml.YAMLError) -> str:
+    """One line for a YAML error: ``line 5, column 7: not valid YAML (found the key 'width' twice ...)``."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None)
+    if mark is None or not problem:
+        first = str(exc).strip().splitlines()
+        return f"not valid YAML ({first[0] if first else type(exc).__name__})"
+    context = getattr(exc, "context", None)
+    return f"line {mark.line + 1}, column {mark.column + 1}: not valid YAML ({problem}" + (
+        f", {context})" if context else ")")
 
 
 def check_keys(data: Any, prefix: str = "") -> None:

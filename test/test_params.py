@@ -278,3 +278,25 @@ def test_load_yaml_refuses_what_is_no_yaml_file_unread(tmp_path: Path, make: Any
     make(path)
     with pytest.raises(ConfigError, match=message):
         load_yaml(path)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("seed: 1\nseed: 2\n", r"line 2, column 1: not valid YAML \(found the key 'seed' twice \(first on line 1\)"),
+    ("/**:\n  ros__parameters:\n    arena:\n      width: 4.0\n      width: 5.0\n",
+     r"line 5, column 7: not valid YAML \(found the key 'width' twice"),
+    ("a: [1,\n", r"line 2, column 1: not valid YAML \(expected the node content"),
+    ("arena: {width: 4, width: 5}\n", r"line 1, column 19: not valid YAML \(found the key 'width' twice"),
+])
+def test_load_yaml_errors_are_one_line_with_the_place(tmp_path: Path, text: str, message: str) -> None:
+    """A duplicate key silently kept the last value; YAML errors took several lines."""
+    path = tmp_path / "w.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message) as info:
+        load_yaml(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+def test_merge_keys_may_still_be_overridden() -> None:
+    from nerd_herd_ros.params import safe_load
+
+    assert safe_load("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  x: 5\n")["d"] == {"x": 5, "y": 2}
