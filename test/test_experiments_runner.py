@@ -129,6 +129,11 @@ def test_run_many_stopped_midway_does_not_leave_an_older_report_as_current(
     assert (finished / "REPORT.md.stale").read_text() == "report of an earlier run\n"
     assert "REPORT.md.stale" in capsys.readouterr().err
     assert json.loads((finished / "fake" / "config.json").read_text())["seed"] == 9  # the new run of fake
+    (finished / "REPORT.md").write_text("a newer report\n")  # a second stopped run keeps the first's stale one
+    with pytest.raises(RuntimeError, match="boom"):
+        runner.run_many([FakeExperiment(), OtherFake()], out=finished, seed=9, jobs=1, progress=False, echo=False)
+    assert (finished / "REPORT.md.stale").read_text() == "report of an earlier run\n"
+    assert (finished / "REPORT.md.stale-2").read_text() == "a newer report\n"
 
 
 def test_run_many_failing_at_the_first_experiment_keeps_the_report(finished: Path) -> None:

@@ -746,7 +746,11 @@ def run_many(experiments: Sequence[Experiment], out: str | Path = "results", rep
         old = Path(out) / "REPORT.md"
         if report and results and old.is_file():  # an earlier run's report no longer matches the new directories
             stale = old.with_name("REPORT.md.stale")
-            os.replace(old, stale)
+            k = 1
+            while stale.exists():  # an earlier stopped run's: never over it
+                k += 1
+                stale = old.with_name(f"REPORT.md.stale-{k}")
+            os.rename(old, stale)
             print(f"nerd_herd experiment: {', '.join(r.name for r in results)} finished anew but the run stopped "
                   f"before the report; the earlier REPORT.md no longer matches them and was moved to {stale}",
                   file=sys.stderr)
