@@ -5,11 +5,18 @@ and a developer's running nodes) on the same ROS_DOMAIN_ID see each other's
 topics.  So, before anything imports rclpy, this picks a domain id unique to
 this run (derived from the pid; CI may set its own) and keeps discovery on
 localhost.  Subprocesses started by tests inherit both variables.
+
+A run started from a script's background job (``cmd &``) inherits SIGINT
+ignored, and Python then installs no KeyboardInterrupt handler, nor do the
+programs the tests start.  The tests of what Ctrl-C does need it, so the
+default handler is put back here (the tests' subprocesses then start with
+SIGINT at its default action).
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -21,6 +28,8 @@ import pytest
 if not os.environ.get("ROS_DOMAIN_ID"):
     os.environ["ROS_DOMAIN_ID"] = str(1 + (os.getpid() + int(time.time())) % 101)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
