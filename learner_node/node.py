@@ -171,7 +171,9 @@ class LearnerNode(Node):
             raise ConfigError(f"table_file: {table_file!r} contains a NUL byte, which no path can hold")
         self.start_fresh: bool = self._param("start_fresh")
         self.ignored_parameters = warn_undeclared(self)
-        self.table_path: Path | None = Path(os.path.expanduser(table_file)).absolute() if table_file else None
+        # The file itself, links followed: its lock, its directory's checks and its saves all concern it, so
+        # two learners cannot share one table through a symbolic link.
+        self.table_path: Path | None = Path(os.path.realpath(os.path.expanduser(table_file))) if table_file else None
 
         self.rng = robot_stream(self.seed, "learners", self.robot_id)
         self.learner = Learner(1, self.params, self.rng)

@@ -410,6 +410,28 @@ def test_one_file_one_learner(ros, tmp_path: Path) -> None:
     _make({"table_file": str(path)}).destroy_node()  # the lock went with the node
 
 
+def test_one_file_one_learner_through_a_symlink_too(ros, tmp_path: Path) -> None:
+    """The lock was taken beside the link while the saves went to its target: two learners wrote one file."""
+    from learner_node.node import TableFileRejected
+
+    real = tmp_path / "store" / "robot_0.json"
+    real.parent.mkdir()
+    link = tmp_path / "current.json"
+    link.symlink_to(real)
+    node = _make({"table_file": str(real)})
+    try:
+        with pytest.raises(TableFileRejected, match="in use"):
+            _make({"table_file": str(link)}, namespace="robot_1")
+    finally:
+        node.destroy_node()
+    other = _make({"table_file": str(link)})
+    try:
+        assert other.table_path == real
+    finally:
+        other.destroy_node()
+    assert link.is_symlink() and real.is_file()  # saved through the link, the link kept
+
+
 def test_an_unusable_lock_file_is_a_rejection_not_a_traceback(ros, tmp_path: Path) -> None:
     from learner_node.node import TableFileRejected
 
