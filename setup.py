@@ -59,7 +59,7 @@ setup(
             "behavior_node = behavior_node.node:main",
             "learner_node = learner_node.node:main",
             "adapter_node = adapter_node.node:main",
-            "nerd_herd = nerd_herd_ros.cli:main",
+            "nerd_herd = nerd_herd_ros.cli:console",
         ],
     },
 )

@@ -43,7 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, program: bool = False) -> int:
+    """Run ``nerd_herd`` with ``argv`` (default: the command line) and return its exit status.
+
+    ``program``: this is the process's own command (the console script, ``python -m``), about to exit.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -54,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM where a command maps it (exit_code 143)
         code = int(getattr(exc, "exit_code", 130))
         print(f"nerd_herd {args.command}: {'terminated' if code == 143 else 'interrupted'}", file=sys.stderr)
-        if argv is None:  # the program itself (not a caller's main([...])): it has stopped and only exits now
+        if program:  # the process's own command (not a library caller): it has stopped and only exits now
             # A further Ctrl-C (a terminal's second one) would find the exiting interpreter's default
             # action and end it as killed by SIGINT instead of with this exit status.
             with contextlib.suppress(ValueError):  # not the main thread
@@ -75,5 +79,10 @@ def _os_error(exc: OSError) -> str:
     return str(exc) or type(exc).__name__
 
 
+def console() -> int:
+    """The ``nerd_herd`` console script."""
+    return main(program=True)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console())

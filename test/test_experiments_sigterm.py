@@ -133,3 +133,23 @@ def test_a_worker_killed_from_outside_ends_the_run_with_one_line(tmp_path: Path)
         time.sleep(0.05)
     assert not _group_alive(proc.pid)
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_a_library_caller_keeps_its_ctrl_c(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """main() interrupted returns 130 and leaves SIGINT as it found it (the console script alone ignores a
+    further SIGINT while the process exits)."""
+    import threading
+
+    from nerd_herd_ros.cli import main
+
+    before = signal.getsignal(signal.SIGINT)
+    timer = threading.Timer(2.0, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        monkeypatch.setattr(sys, "argv", ["nerd_herd", "experiment", "following", "--out", str(tmp_path / "out"),
+                                          "--trials", "50", "--duration", "300", "--jobs", "1", "--quiet"])
+        code = main()  # the command line from sys.argv, as a script embedding it would call it
+    finally:
+        timer.cancel()
+    assert code == 130
+    assert signal.getsignal(signal.SIGINT) is before
