@@ -305,12 +305,15 @@ class RosYamlLoader(yaml.SafeLoader):
     that ``ros2 run --params-file`` accepts would be refused here ("expected float, got str").
 
     A key given twice in one mapping is an error: PyYAML keeps the last of two equal keys without a word,
-    so ``seed: 1`` then ``seed: 2`` lost the first (a ``<<`` merge may still be overridden).
+    so ``seed: 1`` then ``seed: 2`` lost the first (a ``<<`` merge may still be overridden).  A node
+    section (a key starting with ``/``, such as two ``/**:`` of params files put together) may repeat:
+    its mappings are merged, the later winning, as ROS 2 reads such a file.
     """
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, yaml.Node] = {}
-        for key_node, _ in node.value:
+        sections: dict[str, list[yaml.Node]] = {}  # node sections given more than once: their value nodes
+        for key_node, value_node in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
                 continue
             key = self.construct_object(key_node, deep=deep)
@@ -318,11 +321,24 @@ class RosYamlLoader(yaml.SafeLoader):
                 first = seen.setdefault(key, key_node)
             except TypeError:  # an unhashable key: the base class names it
                 break
-            if first is not key_node:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark,
-                    f"found the key {key!r} twice (first on line {first.start_mark.line + 1})", key_node.start_mark)
-        return super().construct_mapping(node, deep)
+            if first is key_node:
+                continue
+            if isinstance(key, str) and key.startswith("/") and isinstance(value_node, yaml.MappingNode):
+                sections.setdefault(key, []).append(value_node)
+                continue
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping", node.start_mark,
+                f"found the key {key!r} twice (first on line {first.start_mark.line + 1})", key_node.start_mark)
+        if not sections:
+            return super().construct_mapping(node, deep)
+        out = super().construct_mapping(node, deep=True)
+        for key, later in sections.items():
+            first_value = next(v for k, v in node.value if k is seen[key])
+            merged: dict[Any, Any] = {}
+            for value_node in (first_value, *later):
+                _deep_merge(merged, self.construct_object(value_node, deep=True))
+            out[key] = merged
+        return out
 
 
 RosYamlLoader.add_implicit_resolver(  # copies SafeLoader's resolvers: yaml.safe_load is unchanged

@@ -311,9 +311,9 @@ def _too_large(path: Path) -> None:
 
 
 @pytest.mark.parametrize(("make", "message"), [
-    (_fifo, "a named pipe, not a regular file"),  # reading one blocked the node forever, deaf to SIGTERM
-    (_dev_zero, "a device, not a regular file"),  # reading it ran the machine out of memory
-    (_directory, "a directory, not a regular file"),
+    (_fifo, "truncated"),  # no writer: read as empty (opening one blocked the node forever, deaf to SIGTERM)
+    (_dev_zero, f"more than the {MAX_FILE_BYTES} bytes"),  # reading it ran the machine out of memory
+    (_directory, "a directory, not a file"),
     (_too_large, f"{MAX_FILE_BYTES + 1} bytes, more than the {MAX_FILE_BYTES}"),
 ], ids=["fifo", "dev-zero", "directory", "too-large"])
 def test_a_table_path_that_is_no_table_file_is_refused_unread(tmp_path: Path, make: Callable[[Path], None],

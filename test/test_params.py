@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -268,11 +269,10 @@ def test_neighbor_table_rejects_unknown_receivers() -> None:
 
 
 @pytest.mark.parametrize(("make", "message"), [
-    (lambda p: os.mkfifo(p), "a named pipe, not a regular file"),  # open() would block until a writer came
-    (lambda p: p.symlink_to("/dev/zero"), "a device, not a regular file"),  # read until memory ran out
-    (lambda p: p.mkdir(), "a directory, not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), f"more than the {MAX_YAML_BYTES} bytes"),  # read until memory ran out
+    (lambda p: p.mkdir(), "a directory, not a file"),
     (lambda p: p.write_bytes(b"#" * (MAX_YAML_BYTES + 1)), "bytes, more than the"),
-], ids=["fifo", "dev-zero", "directory", "too-large"])
+], ids=["dev-zero", "directory", "too-large"])
 def test_load_yaml_refuses_what_is_no_yaml_file_unread(tmp_path: Path, make: Any, message: str) -> None:
     path = tmp_path / "world.yaml"
     make(path)
@@ -300,3 +300,49 @@ def test_merge_keys_may_still_be_overridden() -> None:
     from nerd_herd_ros.params import safe_load
 
     assert safe_load("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  x: 5\n")["d"] == {"x": 5, "y": 2}
+
+
+def test_node_sections_given_twice_are_merged_as_ros_reads_them(tmp_path: Path) -> None:
+    """Two params files put together: rcl merges their /**: sections, and so does load_yaml (it refused the
+    file for its duplicate key, and before that kept only the second section)."""
+    path = tmp_path / "both.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    seed: 1\n    arena:\n      width: 3.0\n"
+                    "/robot_0/behavior_node:\n  ros__parameters:\n    task: forage\n"
+                    "/**:\n  ros__parameters:\n    seed: 2\n    arena:\n      height: 4.0\n")
+    assert load_yaml(path) == {"/**": {"ros__parameters": {"seed": 2, "arena": {"width": 3.0, "height": 4.0}}},
+                               "/robot_0/behavior_node": {"ros__parameters": {"task": "forage"}}}
+
+
+def test_load_yaml_reads_a_pipe_as_a_stream(tmp_path: Path) -> None:
+    """`nerd_herd config <(command)` reads a named pipe; one without a writer no longer blocks open() (a node
+    hung on it, deaf to SIGTERM), and one whose writer never finishes is refused after the timeout."""
+    import threading
+
+    from nerd_herd_ros.files import FileRefused, read_regular
+
+    fifo = tmp_path / "w.yaml"
+    os.mkfifo(fifo)
+    assert load_yaml(fifo) is None  # no writer: an empty document, at once
+
+    def write() -> None:
+        with open(fifo, "w") as fh:
+            fh.write("seed: 3\n")
+
+    writer = threading.Thread(target=write)
+    writer.start()
+    try:
+        deadline = time.monotonic() + 5.0
+        data = None
+        while data is None and time.monotonic() < deadline:  # until the writer has opened its end
+            got = read_regular(fifo, 100, timeout=2.0)
+            data = got or None
+        assert data == b"seed: 3\n"
+    finally:
+        writer.join(5.0)
+
+    silent_open = os.open(fifo, os.O_RDWR)  # a writer that never writes nor closes
+    try:
+        with pytest.raises(FileRefused, match="a named pipe that has not ended within 0.3 s"):
+            read_regular(fifo, 100, timeout=0.3)
+    finally:
+        os.close(silent_open)
