@@ -11,12 +11,14 @@ topics sim_node would publish, so the controllers cannot tell the difference:
   frame, CCW, 0 = straight ahead), less ``range_offset`` (the distance from the
   laser to the robot's front, because the thesis's IRs measure from the fork
   tips), reported as +inf when nothing is within ``max_range`` (0.30 m: the
-  thesis's IR range).  Returns that are NaN, inf or outside the scan's
-  [range_min, range_max] are no return.  ``laser_yaw`` is the yaw of the laser
+  thesis's IR range).  Returns read as REP 117 defines them: -inf (too close)
+  is an obstacle at range_min; NaN, +inf and returns outside the scan's
+  [range_min, range_max] (the laser's own body, say) are no return.  ``laser_yaw`` is the yaw of the laser
   frame in the robot's frame (0 for TurtleBot3's LDS).  The stamp is the scan's (the
   adapter's clock for an unstamped scan: behavior_node ticks once per new ir stamp).
-  A scan without ranges, with a non-finite angle_min / angle_increment or a NaN
-  range_min / range_max is dropped and counted (it would read as free space).
+  A scan without ranges, with a non-finite angle_min / angle_increment, or with
+  range limits not 0 <= range_min <= range_max (NaN included) is dropped and
+  counted (it would read as free space).
 * ``scan`` -> ``switches`` (one message per scan, 11 elements 0/1):
 
   ======================  ====================================================

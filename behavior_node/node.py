@@ -100,9 +100,12 @@ class BehaviorNode(Node):
         self.clock_jumps = 0
         self.repeated_stamps = 0  # sensor pairs not answered: their stamp was answered already (or is late)
         self.repeats_in_row = 0  # of them since the last answered pair
+        self.last_repeat_time = -math.inf  # when the last of them arrived (node clock)
         self.warned_frame = False  # a position in another frame than the arena's was reported
         self._switches_of_dropped_scan = False  # the next switches message belongs to a dropped ir scan
         self.unpaired_switches = 0  # switches messages dropped with their tick's scan
+        self._scan_of_dropped_switches = False  # the next ir scan belongs to dropped switches (switches first)
+        self.unpaired_scans = 0  # ir scans dropped with their tick's switches
 
         self.pub_cmd = self.create_publisher(TwistStamped, topics.CMD_VEL, COMMAND_QOS)
         self.pub_grip = self.create_publisher(Bool, topics.GRIPPER, COMMAND_QOS)
@@ -151,9 +154,14 @@ class BehaviorNode(Node):
             # The tick's switches must not pair with the next tick's scan: drop them if they came first,
             # else the next switches message (a driver publishes a tick's switches after its ir).
             self._switches_of_dropped_scan = not self.fresh_sw
+            self._scan_of_dropped_switches = False  # if it was awaited, this is it
             self.fresh_ir = self.fresh_sw = False
             return
         self._switches_of_dropped_scan = False
+        if self._scan_of_dropped_switches:  # this tick's switches were dropped: so is its scan
+            self._scan_of_dropped_switches = False
+            self.unpaired_scans += 1
+            return
         self.ir_stamp = to_seconds(msg.header.stamp)
         self.ir_stamp_msg = msg.header.stamp  # echoed exactly in cmd_vel (a float loses ns at wall-clock times)
         self.fresh_ir = True
@@ -168,8 +176,12 @@ class BehaviorNode(Node):
             self.switches = convert.switches_from_msg(msg)[None, :]
         except ValueError as exc:
             self._reject("switches", exc)
-            self.fresh_ir = False  # that tick's scan must not pair with the next tick's switches
+            # That tick's scan must not pair with the next tick's switches: drop it if it came first, else
+            # the next scan (from a driver that publishes switches first).
+            self._scan_of_dropped_switches = not self.fresh_ir
+            self.fresh_ir = self.fresh_sw = False
             return
+        self._scan_of_dropped_switches = False
         self.fresh_sw = True
         self._maybe_tick()
 
@@ -221,6 +233,7 @@ class BehaviorNode(Node):
             if stamp > self.last_tick - CLOCK_JUMP:
                 self.repeated_stamps += 1  # the simulator re-sent a tick we answered already (or a late one came)
                 self.repeats_in_row += 1
+                self.last_repeat_time = self._now()
                 if self.repeats_in_row >= REPEATS_TO_WARN:
                     self.get_logger().warning(
                         f"{self.repeats_in_row} sensor pairs in a row stamped {stamp:.3f} s or earlier, a tick "
@@ -317,8 +330,9 @@ class BehaviorNode(Node):
             self.last_sensor_time = now
         if now - self.last_sensor_time > self.sensor_timeout:
             self.stopped_stale = True
+            repeating = self.repeats_in_row and now - self.last_repeat_time <= self.sensor_timeout
             why = (f"{self.repeats_in_row} sensor pairs arrived, every one stamped at or before the last answered "
-                   f"tick ({self.last_tick:.3f} s)" if self.repeats_in_row else "no sensor data")
+                   f"tick ({self.last_tick:.3f} s)" if repeating else "no sensor data")
             self.get_logger().warning(f"no new sensor tick for {self.sensor_timeout} s ({why}): stopping")
             self.pub_cmd.publish(convert.twist_stamped(to_time(now), "base_link", 0.0, 0.0))
 
@@ -327,7 +341,7 @@ class BehaviorNode(Node):
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
                 f"{accepted} rejected {rejected}, dropped messages {self.rejected}, "
                 f"{self.repeated_stamps} sensor pairs with an answered stamp ignored, {self.unpaired_switches} "
-                f"switches dropped with their scan, {self.clock_jumps} clock jumps")
+                f"switches and {self.unpaired_scans} scans dropped with their pair, {self.clock_jumps} clock jumps")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

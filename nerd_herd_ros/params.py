@@ -382,6 +382,9 @@ def yaml_error_text(exc: yaml.YAMLError) -> str:
     """One line for a YAML error: ``line 5, column 7: not valid YAML (found the key 'width' twice ...)``."""
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None)
+    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow: no line, a position
+        return f"character {exc.position + 1}: not valid YAML ({exc.reason} #x{exc.character:04x})" \
+            if isinstance(exc.character, int) else f"character {exc.position + 1}: not valid YAML ({exc.reason})"
     if mark is None or not problem:
         first = str(exc).strip().splitlines()
         return f"not valid YAML ({first[0] if first else type(exc).__name__})"

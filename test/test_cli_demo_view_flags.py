@@ -76,7 +76,7 @@ def test_view_refuses_a_picture_too_large_to_draw(tmp_path: Path, capsys: pytest
                                              ("--rate", "-2"), ("--rate", "inf")])
 def test_play_rejects_bad_numbers_naming_the_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str], flag: str,
                                                   value: str) -> None:
-    """A negative or NaN --delay was accepted (time.sleep then raised)."""
+    """A negative or NaN --delay was accepted (and quietly read as no delay)."""
     code = _main(["play", str(tmp_path / "no_such_bag"), flag, value])
     err = capsys.readouterr().err
     assert code == 2, err

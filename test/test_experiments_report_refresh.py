@@ -59,7 +59,7 @@ def test_rebuilding_without_changes_gives_the_same_sections(tmp_path: Path) -> N
     before = (out / "REPORT.md").read_text()
     assert runner.refresh_report(out, "scored") == out / "REPORT.md"
     after = (out / "REPORT.md").read_text()
-    assert after == runner.report_markdown(results, sum(r.elapsed for r in results), rebuilt=True)
+    assert after == runner.report_markdown(results, sum(r.trials_elapsed for r in results), rebuilt=True)
     for name in ("scored", "second"):  # the links to the experiment's own files get its directory back
         assert _section(after, name) == _section(before, name)
         assert "](https://example.org/x.pdf)" in _section(after, name) and f"]({name}/figure.png)" in after

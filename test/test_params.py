@@ -286,6 +286,7 @@ def test_load_yaml_refuses_what_is_no_yaml_file_unread(tmp_path: Path, make: Any
      r"line 5, column 7: not valid YAML \(found the key 'width' twice"),
     ("a: [1,\n", r"line 2, column 1: not valid YAML \(expected the node content"),
     ("arena: {width: 4, width: 5}\n", r"line 1, column 19: not valid YAML \(found the key 'width' twice"),
+    ("seed: 1\nname: a\x07b\n", r"character 16: not valid YAML \(special characters are not allowed #x0007\)"),
 ])
 def test_load_yaml_errors_are_one_line_with_the_place(tmp_path: Path, text: str, message: str) -> None:
     """A duplicate key silently kept the last value; YAML errors took several lines."""

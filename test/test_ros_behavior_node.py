@@ -299,7 +299,7 @@ def _pair(node, t: float, bump: bool = False, scan_ok: bool = True, switches_ok:
     second(scan if switches_first else switches)
 
 
-@pytest.mark.parametrize("case", ["scan", "switches", "scan-after-its-switches"])
+@pytest.mark.parametrize("case", ["scan", "switches", "scan-after-its-switches", "switches-before-their-scan"])
 def test_a_dropped_message_does_not_shift_the_pairing(ros, case: str) -> None:
     """A tick whose scan (or switches) was dropped used to leave its other half to pair with the next tick's:
     every later tick then ran on the previous tick's switches (a bump answered a tick late)."""
@@ -315,14 +315,34 @@ def test_a_dropped_message_does_not_shift_the_pairing(ros, case: str) -> None:
 
     try:
         node.ctrl.step = spy  # type: ignore[method-assign]
-        _pair(node, 1.0)
-        _pair(node, 1.1, bump=True, scan_ok=case == "switches", switches_ok=case != "switches",
-              switches_first=case == "scan-after-its-switches")
+        drop_scan = case in ("scan", "scan-after-its-switches")
+        first = case in ("scan-after-its-switches", "switches-before-their-scan")  # a driver publishing switches first
+        _pair(node, 1.0, switches_first=first)
+        _pair(node, 1.1, bump=True, scan_ok=not drop_scan, switches_ok=drop_scan, switches_first=first)
         for k, t in enumerate((1.2, 1.3, 1.4)):
-            _pair(node, t, bump=k == 1)
+            _pair(node, t, bump=k == 1, switches_first=first)
         assert seen == [(1.0, False), (1.2, False), (1.3, True), (1.4, False)]  # each tick with its own switches
         assert sum(node.rejected.values()) == 1
         assert node.unpaired_switches == (1 if case == "scan" else 0)
+        assert node.unpaired_scans == (1 if case == "switches-before-their-scan" else 0)
+    finally:
+        node.destroy_node()
+
+
+def test_silence_after_a_late_pair_is_reported_as_no_sensor_data(ros) -> None:
+    """One late pair, then nothing: the stop blamed repeated stamps for what was silence."""
+    from behavior_node.node import BehaviorNode
+
+    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
+    log = _Log()
+    try:
+        node.get_logger = lambda: log  # type: ignore[method-assign]
+        node.pub_cmd = _Spy()
+        _sensor_tick(node, 5.0)
+        _sensor_tick(node, 4.9)  # late: ignored
+        node.last_sensor_time = node.last_repeat_time = node._now() - 2 * node.sensor_timeout
+        node._check_stale()
+        assert node.stopped_stale and "(no sensor data): stopping" in log.warnings[-1]
     finally:
         node.destroy_node()
 

@@ -606,11 +606,11 @@ class ReportEntry:
     trials_elapsed: float  #: wall-clock seconds of the trials
     jobs: int
     section: str  #: the section markdown, links to the experiment's own files marked with FIGDIR
-    total_s: float  #: wall-clock seconds of the whole run (trials and analysis)
+    total_s: float  #: seconds the report adds up for its total: the trials' (as ``all --reanalyse`` does)
 
     @classmethod
     def of(cls, r: RunResult) -> ReportEntry:
-        return cls(r.name, r.analysis.verdict, len(r.rows), r.trials_elapsed, r.jobs, r.section, r.elapsed)
+        return cls(r.name, r.analysis.verdict, len(r.rows), r.trials_elapsed, r.jobs, r.section, r.trials_elapsed)
 
     @classmethod
     def load(cls, out_dir: Path) -> ReportEntry:
@@ -625,7 +625,7 @@ class ReportEntry:
             timing = summary["timing"]
             entry = cls(out_dir.name, str(summary["verdict"]), int(config["trials"]), float(timing["trials_s"]),
                         int(timing["jobs"]), _OWN_FILE_LINK.sub(rf"]({FIGDIR}\1)", text),
-                        float(timing.get("total_s", timing["trials_s"])))
+                        float(timing["trials_s"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise ResultsError(f"{out_dir}: not a finished run's summary.json and config.json "
                                f"(verdict, timing, trials): {exc!r}") from exc
@@ -679,7 +679,7 @@ def report_markdown(results: Sequence[RunResult | ReportEntry], total: float, re
         lines.append(f"| [{e.name}](#{e.name}) | {e.verdict} | {e.trials} | "
                      f"{e.trials_elapsed:.1f} s ({e.jobs} workers) |")
     if rebuilt:
-        lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}), the sum of the experiments' runs "
+        lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}), the sum of the experiments' trial times "
                   "(this report was rebuilt from their directories after one of them was run again alone).", ""]
     else:
         lines += ["", f"Total wall-clock time: {total:.1f} s ({clock(total)}).", ""]
