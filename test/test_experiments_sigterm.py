@@ -40,6 +40,16 @@ def test_sigterm_during_a_run_leaves_no_partial_directory(tmp_path: Path, jobs: 
     assert list(out.iterdir()) == [] if out.exists() else True  # no partial, no half-written result
 
 
+def _long_run_in_its_own_group(out: Path) -> subprocess.Popen[str]:
+    """``nerd_herd experiment following`` with two workers, long enough to be stopped, in a new process group."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen(
+        [sys.executable, "-m", "nerd_herd_ros.cli", "experiment", "following", "--out", str(out), "--trials", "50",
+         "--duration", "300", "--jobs", "2", "--quiet"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+
+
 def _group_alive(pgid: int) -> bool:
     try:
         os.killpg(pgid, 0)
@@ -58,12 +68,7 @@ def test_signals_to_the_whole_process_group_stop_the_run_and_its_workers(tmp_pat
     """SIGTERM to the group gave a BrokenProcessPool traceback and exit 1; a second Ctrl-C during the pool's
     shutdown hung the process for ever (a third left an orphaned worker)."""
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "nerd_herd_ros.cli", "experiment", "following", "--out", str(out), "--trials", "50",
-         "--duration", "300", "--jobs", "2", "--quiet"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )
+    proc = _long_run_in_its_own_group(out)
     pgid = proc.pid
     try:
         deadline = time.monotonic() + 60.0
@@ -107,12 +112,7 @@ def _children(pid: int) -> list[int]:
 def test_a_worker_killed_from_outside_ends_the_run_with_one_line(tmp_path: Path) -> None:
     """A worker killed by the OOM killer (here SIGKILL) gave a BrokenProcessPool traceback."""
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "nerd_herd_ros.cli", "experiment", "following", "--out", str(out), "--trials", "50",
-         "--duration", "300", "--jobs", "2", "--quiet"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )
+    proc = _long_run_in_its_own_group(out)
     try:
         deadline = time.monotonic() + 60.0
         while not (list(out.glob(".following.partial-*")) and _children(proc.pid)):

@@ -230,15 +230,23 @@ class _Log:
         pass
 
 
-def test_a_driver_that_repeats_its_stamp_is_told_so(ros) -> None:
-    """A driver publishing every tick with the same stamp (0, say) got one answer, then silence, and the only
-    message blamed missing sensor data."""
-    from behavior_node.node import REPEATS_TO_WARN, BehaviorNode
+def _wandering_node_with_log():  # noqa: ANN202
+    """A safe-wandering behavior_node whose warnings a :class:`_Log` records."""
+    from behavior_node.node import BehaviorNode
 
     node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
     log = _Log()
+    node.get_logger = lambda: log  # type: ignore[method-assign]
+    return node, log
+
+
+def test_a_driver_that_repeats_its_stamp_is_told_so(ros) -> None:
+    """A driver publishing every tick with the same stamp (0, say) got one answer, then silence, and the only
+    message blamed missing sensor data."""
+    from behavior_node.node import REPEATS_TO_WARN
+
+    node, log = _wandering_node_with_log()
     try:
-        node.get_logger = lambda: log  # type: ignore[method-assign]
         node.pub_cmd = _Spy()
         for _ in range(REPEATS_TO_WARN):
             _sensor_tick(node, 0.0)
@@ -260,14 +268,11 @@ def test_a_driver_that_repeats_its_stamp_is_told_so(ros) -> None:
 def test_a_position_in_another_frame_is_read_and_reported_once(ros) -> None:
     import numpy as np
 
-    from behavior_node.node import BehaviorNode
     from nerd_herd_ros.ros import convert
     from nerd_herd_ros.ros.stamps import to_time
 
-    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
-    log = _Log()
+    node, log = _wandering_node_with_log()
     try:
-        node.get_logger = lambda: log  # type: ignore[method-assign]
         node._on_pose(convert.pose_msg(to_time(1.0), "arena", np.array([1.0, 2.0, 0.5]), 0.05, 0.1))
         assert log.warnings == []
         for k in range(3):
@@ -331,12 +336,9 @@ def test_a_dropped_message_does_not_shift_the_pairing(ros, case: str) -> None:
 
 def test_silence_after_a_late_pair_is_reported_as_no_sensor_data(ros) -> None:
     """One late pair, then nothing: the stop blamed repeated stamps for what was silence."""
-    from behavior_node.node import BehaviorNode
 
-    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
-    log = _Log()
+    node, log = _wandering_node_with_log()
     try:
-        node.get_logger = lambda: log  # type: ignore[method-assign]
         node.pub_cmd = _Spy()
         _sensor_tick(node, 5.0)
         _sensor_tick(node, 4.9)  # late: ignored
@@ -348,12 +350,9 @@ def test_silence_after_a_late_pair_is_reported_as_no_sensor_data(ros) -> None:
 
 
 def test_silence_is_reported_as_no_sensor_data(ros) -> None:
-    from behavior_node.node import BehaviorNode
 
-    node = BehaviorNode(namespace="robot_0", parameter_overrides=_params({"task": "safe_wander"}))
-    log = _Log()
+    node, log = _wandering_node_with_log()
     try:
-        node.get_logger = lambda: log  # type: ignore[method-assign]
         node.pub_cmd = _Spy()
         _sensor_tick(node, 5.0)
         node.last_sensor_time = node._now() - 2 * node.sensor_timeout
