@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import difflib
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -115,13 +115,17 @@ def suggestion(name: str, declared: Iterable[str]) -> str | None:
     return close[0] if close else None
 
 
-def undeclared_text(unknown: Iterable[str], declared: Iterable[str]) -> str:
-    """One line naming the ignored parameters, each with the nearest declared name if one is close."""
+def undeclared_text(unknown: Iterable[str], declared: Iterable[str],
+                    owners: Mapping[str, Sequence[str]] | None = None) -> str:
+    """One line naming the ignored parameters, each with the nearest declared name if one is close and the
+    nodes that declare it if ``owners`` (name -> node names) has it."""
     known = list(declared)
     parts = []
     for name in unknown:
         close = suggestion(name, known)
-        parts.append(f"{name} (did you mean {close}?)" if close else name)
+        notes = [f"a parameter of {' and '.join(owners[name])}"] if owners and name in owners else []
+        notes += [f"did you mean {close}?"] if close else []
+        parts.append(f"{name} ({'; '.join(notes)})" if notes else name)
     return ", ".join(parts)
 
 
@@ -151,11 +155,6 @@ def package_parameters() -> dict[str, tuple[str, ...]]:
             if node_name not in owners[name]:
                 owners[name].append(node_name)
     return {name: tuple(nodes) for name, nodes in owners.items()}
-
-
-def package_parameter_names() -> frozenset[str]:
-    """Every parameter some node of this package declares."""
-    return frozenset(package_parameters())
 
 
 def command_line_parameters(argv: Sequence[str], node_name: str) -> set[str]:
@@ -200,14 +199,6 @@ def warn_undeclared(node: Node, argv: Sequence[str] | None = None) -> list[str]:
     unknown = sorted(name for name in undeclared if name not in owners or name in targeted)
     if unknown:
         declared = node.get_parameters_by_prefix("").keys()
-        texts = []
-        for name in unknown:
-            if name in owners:
-                close = suggestion(name, declared)
-                texts.append(f"{name} (a parameter of {' and '.join(owners[name])}"
-                             + (f"; did you mean {close}?)" if close else ")"))
-            else:
-                texts.append(undeclared_text([name], declared))
-        node.get_logger().warning(
-            f"ignoring {len(unknown)} parameter(s) this node does not declare: {', '.join(texts)}")
+        node.get_logger().warning(f"ignoring {len(unknown)} parameter(s) this node does not declare: "
+                                  f"{undeclared_text(unknown, declared, owners)}")
     return unknown
