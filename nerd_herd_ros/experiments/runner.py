@@ -606,11 +606,10 @@ class ReportEntry:
     trials_elapsed: float  #: wall-clock seconds of the trials
     jobs: int
     section: str  #: the section markdown, links to the experiment's own files marked with FIGDIR
-    total_s: float  #: seconds the report adds up for its total: the trials' (as ``all --reanalyse`` does)
 
     @classmethod
     def of(cls, r: RunResult) -> ReportEntry:
-        return cls(r.name, r.analysis.verdict, len(r.rows), r.trials_elapsed, r.jobs, r.section, r.trials_elapsed)
+        return cls(r.name, r.analysis.verdict, len(r.rows), r.trials_elapsed, r.jobs, r.section)
 
     @classmethod
     def load(cls, out_dir: Path) -> ReportEntry:
@@ -624,8 +623,7 @@ class ReportEntry:
         try:
             timing = summary["timing"]
             entry = cls(out_dir.name, str(summary["verdict"]), int(config["trials"]), float(timing["trials_s"]),
-                        int(timing["jobs"]), _OWN_FILE_LINK.sub(rf"]({FIGDIR}\1)", text),
-                        float(timing["trials_s"]))
+                        int(timing["jobs"]), _OWN_FILE_LINK.sub(rf"]({FIGDIR}\1)", text))
         except (KeyError, TypeError, ValueError) as exc:
             raise ResultsError(f"{out_dir}: not a finished run's summary.json and config.json "
                                f"(verdict, timing, trials): {exc!r}") from exc
@@ -654,8 +652,7 @@ def _report_entries(text: str) -> dict[str, ReportEntry]:
         start += len(anchor)
         end = text.find('\n<a id="', start)
         body = (text[start:] if end < 0 else text[start:end])[:-1]
-        out[name] = ReportEntry(name, m.group(2), int(m.group(3)), float(m.group(4)), int(m.group(5)), body,
-                                float(m.group(4)))
+        out[name] = ReportEntry(name, m.group(2), int(m.group(3)), float(m.group(4)), int(m.group(5)), body)
     return out
 
 
@@ -727,7 +724,7 @@ def refresh_report(out: str | Path, updated: str) -> Path | None:
             else:
                 print(f"nerd_herd experiment: {name} left out of {path}: {exc}", file=sys.stderr)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(report_markdown(entries, sum(e.total_s for e in entries), rebuilt=True))
+    tmp.write_text(report_markdown(entries, sum(e.trials_elapsed for e in entries), rebuilt=True))  # as all --reanalyse
     os.replace(tmp, path)
     return path
 
