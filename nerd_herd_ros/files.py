@@ -3,7 +3,7 @@
 ``open(path).read()`` on what a parameter or an option names can go badly
 wrong: a named pipe blocks in ``open`` until a writer appears (a node then
 hangs, deaf to SIGTERM, whose handler only sets a flag), and a device such as
-``/dev/zero`` is read until memory runs out.  :func:`read_regular` opens
+``/dev/zero`` is read until memory runs out.  :func:`read_small_file` opens
 without blocking and reads at most ``limit`` bytes: a regular file at once; a
 named pipe or a character device (``<(command)``, ``/dev/stdin``) as a stream
 that must end within ``timeout`` seconds; anything else (a directory, a
@@ -36,7 +36,7 @@ def file_kind(mode: int) -> str:
     return "not a regular file"
 
 
-def read_regular(path: str | os.PathLike[str], limit: int, timeout: float = STREAM_TIMEOUT) -> bytes:
+def read_small_file(path: str | os.PathLike[str], limit: int, timeout: float = STREAM_TIMEOUT) -> bytes:
     """The bytes of the file at ``path``, at most ``limit`` of them.
 
     Raises ``FileNotFoundError`` if there is nothing at ``path``,
@@ -76,4 +76,4 @@ def read_regular(path: str | os.PathLike[str], limit: int, timeout: float = STRE
     return b"".join(chunks)
 
 
-__all__ = ["STREAM_TIMEOUT", "FileRefused", "file_kind", "read_regular"]
+__all__ = ["STREAM_TIMEOUT", "FileRefused", "file_kind", "read_small_file"]

@@ -28,7 +28,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from nerd_herd_ros.files import FileRefused, read_regular
+from nerd_herd_ros.files import FileRefused, read_small_file
 
 
 class ConfigError(ValueError):
@@ -361,7 +361,7 @@ def load_yaml(path: str | Path) -> Any:
     Every mapping key must be a string (``1: 2`` is not a parameter name).
     """
     try:
-        data = safe_load(read_regular(path, MAX_YAML_BYTES).decode("utf-8"))
+        data = safe_load(read_small_file(path, MAX_YAML_BYTES).decode("utf-8"))
         check_keys(data)
     except FileRefused as exc:
         raise ConfigError(f"{path}: {exc}") from exc

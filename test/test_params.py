@@ -319,7 +319,7 @@ def test_load_yaml_reads_a_pipe_as_a_stream(tmp_path: Path) -> None:
     hung on it, deaf to SIGTERM), and one whose writer never finishes is refused after the timeout."""
     import threading
 
-    from nerd_herd_ros.files import FileRefused, read_regular
+    from nerd_herd_ros.files import FileRefused, read_small_file
 
     fifo = tmp_path / "w.yaml"
     os.mkfifo(fifo)
@@ -335,7 +335,7 @@ def test_load_yaml_reads_a_pipe_as_a_stream(tmp_path: Path) -> None:
         deadline = time.monotonic() + 5.0
         data = None
         while data is None and time.monotonic() < deadline:  # until the writer has opened its end
-            got = read_regular(fifo, 100, timeout=2.0)
+            got = read_small_file(fifo, 100, timeout=2.0)
             data = got or None
         assert data == b"seed: 3\n"
     finally:
@@ -344,6 +344,6 @@ def test_load_yaml_reads_a_pipe_as_a_stream(tmp_path: Path) -> None:
     silent_open = os.open(fifo, os.O_RDWR)  # a writer that never writes nor closes
     try:
         with pytest.raises(FileRefused, match="a named pipe that has not ended within 0.3 s"):
-            read_regular(fifo, 100, timeout=0.3)
+            read_small_file(fifo, 100, timeout=0.3)
     finally:
         os.close(silent_open)

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from nerd_herd_ros.files import FileRefused, read_regular
+from nerd_herd_ros.files import FileRefused, read_small_file
 
 from .config import STRATEGIES
 from .learner import Learner, RobotSnapshot
@@ -228,9 +228,9 @@ MAX_FILE_BYTES = 1 << 20
 
 
 def _read_table_bytes(p: Path) -> bytes:
-    """The bytes of the regular file ``p`` (:func:`~nerd_herd_ros.files.read_regular`), at most MAX_FILE_BYTES."""
+    """The bytes of the regular file ``p`` (:func:`~nerd_herd_ros.files.read_small_file`), at most MAX_FILE_BYTES."""
     try:
-        return read_regular(p, MAX_FILE_BYTES)
+        return read_small_file(p, MAX_FILE_BYTES)
     except FileNotFoundError:
         raise
     except FileRefused as exc:
