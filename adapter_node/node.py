@@ -283,8 +283,7 @@ class AdapterNode(Node):
             problem = "scan without ranges"
         elif not (math.isfinite(msg.angle_min) and math.isfinite(msg.angle_increment)):
             problem = f"scan with angle_min {msg.angle_min}, angle_increment {msg.angle_increment}"
-        elif (math.isnan(msg.range_min) or math.isnan(msg.range_max)  # every return would read as nothing
-              or not 0.0 <= msg.range_min <= msg.range_max):
+        elif not convert.range_limits_ok(msg.range_min, msg.range_max):
             problem = f"scan with range_min {msg.range_min}, range_max {msg.range_max}"
         if problem is not None:
             self.dropped_scans += 1

@@ -383,8 +383,8 @@ def yaml_error_text(exc: yaml.YAMLError) -> str:
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None)
     if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow: no line, a position
-        return f"character {exc.position + 1}: not valid YAML ({exc.reason} #x{exc.character:04x})" \
-            if isinstance(exc.character, int) else f"character {exc.position + 1}: not valid YAML ({exc.reason})"
+        code = f" #x{exc.character:04x}" if isinstance(exc.character, int) else ""
+        return f"character {exc.position + 1}: not valid YAML ({exc.reason}{code})"
     if mark is None or not problem:
         first = str(exc).strip().splitlines()
         return f"not valid YAML ({first[0] if first else type(exc).__name__})"

@@ -228,7 +228,7 @@ MAX_FILE_BYTES = 1 << 20
 
 
 def _read_table_bytes(p: Path) -> bytes:
-    """The bytes of the regular file ``p`` (:func:`~nerd_herd_ros.files.read_small_file`), at most MAX_FILE_BYTES."""
+    """The bytes of the file ``p`` (:func:`~nerd_herd_ros.files.read_small_file`), at most MAX_FILE_BYTES."""
     try:
         return read_small_file(p, MAX_FILE_BYTES)
     except FileNotFoundError:

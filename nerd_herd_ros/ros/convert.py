@@ -35,6 +35,11 @@ def ir_scan(stamp: Time, frame: str, ranges: np.ndarray, half_angle: float, rang
     return msg
 
 
+def range_limits_ok(lo: float, hi: float) -> bool:
+    """A scan's ``0 <= range_min <= range_max`` (False for NaN): otherwise every return would read as nothing."""
+    return 0.0 <= lo <= hi
+
+
 def ir_from_scan(msg: LaserScan) -> np.ndarray:
     """``[left, right]`` ranges from a 2-beam IR scan, read as REP 117 defines them, leaning to safety.
 
@@ -51,10 +56,8 @@ def ir_from_scan(msg: LaserScan) -> np.ndarray:
     if len(ranges) != 2:
         raise ValueError(f"IR scan must have 2 beams, got {len(ranges)}")
     lo, hi = msg.range_min, msg.range_max
-    if math.isnan(lo) or math.isnan(hi):  # every reading would read as nothing
-        raise ValueError(f"IR scan range_min {lo} / range_max {hi} must not be NaN")
-    if lo < 0.0 or lo > hi:
-        raise ValueError(f"IR scan range_min {lo} / range_max {hi}: need 0 <= range_min <= range_max")
+    if not range_limits_ok(lo, hi):
+        raise ValueError(f"IR scan range_min {lo} / range_max {hi}: need 0 <= range_min <= range_max, not NaN")
     right, left = float(ranges[0]), float(ranges[1])
     # Plain floats, not numpy: two values per message, once per control tick and robot.
     for name, r in (("right", right), ("left", left)):
