@@ -153,3 +153,51 @@ def test_a_library_caller_keeps_its_ctrl_c(tmp_path: Path, monkeypatch: pytest.M
         timer.cancel()
     assert code == 130
     assert signal.getsignal(signal.SIGINT) is before
+
+
+_CALLBACK_SCRIPT = r'''
+import ctypes, ctypes.util, os, signal, sys, time
+import numba
+from nerd_herd_ros.commands.experiment import stop_signals
+
+sig = getattr(signal, sys.argv[1])
+# a ctypes callback whose code is numba's own, as llvmlite's object-cache callback is while a kernel compiles
+source = """
+import os
+def compare(a, b, sig=None, sent=[]):
+    if not sent:
+        sent.append(1)
+        os.kill(os.getpid(), sig)
+        total = 0
+        for i in range(100000):  # the handler runs here, inside the callback
+            total += i
+    return a[0] - b[0]
+"""
+space = {}
+exec(compile(source, os.path.join(os.path.dirname(numba.__file__), "_nerd_herd_test_callback.py"), "exec"), space)
+COMPARE = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int))
+compare = COMPARE(lambda a, b: space["compare"](a, b, sig))
+libc = ctypes.CDLL(ctypes.util.find_library("c"))
+values = (ctypes.c_int * 2)(2, 1)
+try:
+    with stop_signals():
+        libc.qsort(values, 2, ctypes.sizeof(ctypes.c_int), compare)
+        print("returned from C", list(values), flush=True)
+        time.sleep(5.0)
+        print("not stopped", flush=True)
+except KeyboardInterrupt as exc:  # Terminated is one
+    print(type(exc).__name__, flush=True)
+'''
+
+
+@pytest.mark.parametrize(("name", "stopped_by"), [("SIGTERM", "Terminated"), ("SIGINT", "KeyboardInterrupt")])
+def test_a_stop_signal_during_kernel_compilation_is_held_until_the_compiler_returns(name: str,
+                                                                                    stopped_by: str) -> None:
+    """SIGTERM while numba compiled a kernel raised Terminated inside llvmlite's ctypes callback: printed as
+    'Exception ignored ...' with a traceback and dropped (a Ctrl-C there did nothing at all)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", _CALLBACK_SCRIPT, name], env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines() == ["returned from C [1, 2]", stopped_by], (proc.stdout, proc.stderr)
+    assert "Exception ignored" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr

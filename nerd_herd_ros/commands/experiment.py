@@ -12,21 +12,52 @@ import argparse
 import contextlib
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from types import FrameType
 
 from nerd_herd_ros.commands.argtypes import positive_int
 
+#: Seconds between retries of a stop signal that arrived while numba was compiling (see :func:`stop_signals`).
+STOP_RETRY_S = 0.02
+
+
+def _compiler_dirs() -> tuple[str, ...]:
+    dirs = []
+    for name in ("numba", "llvmlite"):
+        path = getattr(sys.modules.get(name), "__file__", None)
+        if path:
+            dirs.append(os.path.dirname(path) + os.sep)
+    return tuple(dirs)
+
+
+def in_compiler(frame: FrameType | None) -> bool:
+    """Whether the interrupted Python code is numba's or llvmlite's (a kernel being compiled).
+
+    There an exception raised by a signal handler may land inside a ctypes callback (llvmlite's object
+    cache), which prints it as "Exception ignored ..." with a traceback and drops it.
+    """
+    dirs = _compiler_dirs()
+    while dirs and frame is not None:
+        if frame.f_code.co_filename.startswith(dirs):
+            return True
+        frame = frame.f_back
+    return False
+
 
 @contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """While running, SIGTERM to this process unwinds it like Ctrl-C (exit 143) instead of killing it outright.
+def stop_signals() -> Iterator[None]:
+    """While running, SIGTERM unwinds this process like Ctrl-C (exit 143) instead of killing it outright.
 
     Killed outright, a run would leave its hidden ``.NAME.partial-PID`` directory behind.  Trial
     workers restore the default action as they start (``runner._worker_init``); a process forked
     before that, or by other code, that inherits the handler restores it and re-sends the signal,
     so it still just dies.
+
+    SIGTERM, and Ctrl-C where Python's default handler has it, that arrive while numba compiles a kernel
+    are held and retried every :data:`STOP_RETRY_S` until the compiler has returned: raised inside it,
+    the exception could be printed as ignored and lost (a Ctrl-C then did nothing).
     """
     from nerd_herd_ros.experiments import runner
 
@@ -34,20 +65,44 @@ def sigterm_as_interrupt() -> Iterator[None]:
         yield
         return
     pid = os.getpid()
+    held: set[int] = set()
 
-    def on_term(signum: int, frame: FrameType | None) -> None:
+    def deliver(frame: FrameType | None) -> None:
+        if not held:
+            return
+        if in_compiler(frame):
+            signal.setitimer(signal.ITIMER_REAL, STOP_RETRY_S)
+            return
+        terminate = signal.SIGTERM in held  # over a Ctrl-C held with it
+        held.clear()
+        if not terminate:
+            raise KeyboardInterrupt
+        runner.request_stop()  # raises Terminated, or (trials in workers) lets the waiting loop raise it
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
         if os.getpid() != pid:
             signal.signal(signum, signal.SIG_DFL)
             os.kill(os.getpid(), signum)
             return
-        runner.request_stop()  # raises Terminated, or (trials in workers) lets the waiting loop raise it
+        if signum == signal.SIGTERM:
+            runner.request_stop(now=False)  # the waiting loop, between trials, sees it even if held
+        held.add(signum)
+        deliver(frame)
+
+    def on_alarm(signum: int, frame: FrameType | None) -> None:
+        deliver(frame)
 
     runner.clear_stop()
-    previous = signal.signal(signal.SIGTERM, on_term)
+    handlers = {signal.SIGTERM: on_signal, signal.SIGALRM: on_alarm}
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        handlers[signal.SIGINT] = on_signal
+    previous = {signum: signal.signal(signum, handler) for signum, handler in handlers.items()}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         runner.clear_stop()
 
 
@@ -91,8 +146,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
-
     from nerd_herd_ros.experiments import registry, runner
 
     if args.name == "list":
@@ -151,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             _refresh_report(args.out, args.name)
         return 0
-    with sigterm_as_interrupt():
+    with stop_signals():
         try:
             if args.name == "all":
                 runner.run_many(experiments, **kwargs)

@@ -286,15 +286,16 @@ _STOP = threading.Event()
 _WAITING_ON_POOL = threading.Event()  # execute() runs the trials in worker processes (not in this thread)
 
 
-def request_stop() -> None:
+def request_stop(now: bool = True) -> None:
     """Ask the running :func:`execute` to stop: at once if a trial runs in this thread, else within 0.25 s.
 
     Meant for a signal handler.  While the trials run in worker processes the handler only sets a
     flag the waiting loop checks: an exception raised inside the executor's machinery (its locks, a
-    fork) could be swallowed or leave it unable to shut down.
+    fork) could be swallowed or leave it unable to shut down.  ``now=False`` only sets the flag (the
+    next trial does not start; the caller raises later).
     """
     _STOP.set()
-    if not _WAITING_ON_POOL.is_set():
+    if now and not _WAITING_ON_POOL.is_set():
         raise Terminated()
 
 
