@@ -520,6 +520,32 @@ def test_definition_errors_are_clear(nodes: dict, message: str) -> None:
         _compile(nodes)
 
 
+_TWO_SUMMED = "name: t\nroot: top\nnodes:\n  top:\n    sum:\n      - {node: homing, weight: WEIGHT}\n" \
+    "      - {node: resting, weight: 1}\n"
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (_TWO_SUMMED.replace("WEIGHT", "1") + "root: homing\n", r"line 8, column 1: not valid YAML \(found the key "
+     r"'root' twice \(first on line 2\)"),  # was: the second root, silently
+    (_TWO_SUMMED.replace("WEIGHT", "[1,"), r"t\.yaml: line \d+, column \d+: not valid YAML \([^\n]*\)$"),
+])
+def test_a_definition_file_is_read_as_a_parameter_file_is(tmp_path: Path, text: str, message: str) -> None:
+    """A definition file was read by plain yaml.safe_load: a key given twice kept the last silently, and a
+    syntax error was several lines long."""
+    path = tmp_path / "t.yaml"
+    path.write_text(text)
+    with pytest.raises(DefinitionError, match=message):
+        load_definition(str(path), BehaviorParams())
+
+
+def test_exponent_notation_in_a_definition_file_is_a_number(tmp_path: Path) -> None:
+    """yaml.safe_load read 5e-1 as the string '5e-1' (YAML 1.1): 'expected a finite number'."""
+    path = tmp_path / "t.yaml"
+    path.write_text(_TWO_SUMMED.replace("WEIGHT", "5e-1"))
+    top = load_definition(str(path), BehaviorParams()).node("top")
+    assert top.weights[top.children.index("homing")] == 0.5
+
+
 def test_references_resolve_to_behavior_parameters() -> None:
     p = build(BehaviorParams, {"flock": {"w_home": 0.25, "delta_aggregate": 0.8}})
     d = load_definition("flock", p)

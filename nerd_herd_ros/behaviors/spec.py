@@ -41,7 +41,7 @@ from nerd_herd_ros.behaviors.combine import BehaviorNode, ExternalNode, Graph, N
 from nerd_herd_ros.behaviors.conditions import CONDITIONS
 from nerd_herd_ros.behaviors.params import BehaviorParams
 from nerd_herd_ros.behaviors.registry import BEHAVIORS
-from nerd_herd_ros.params import ConfigError, build, to_mapping
+from nerd_herd_ros.params import ConfigError, build, load_yaml, safe_load, to_mapping, yaml_error_text
 
 KINDS = ("behavior", "sum", "switch", "external", "compound")
 
@@ -96,22 +96,26 @@ def shipped_names() -> list[str]:
 
 
 def read_definition(name_or_path: str | Path) -> tuple[str, Any]:
-    """``(label, parsed YAML)`` of a shipped definition name or a file path."""
-    text: str
-    label: str
+    """``(label, parsed YAML)`` of a shipped definition name or a file path.
+
+    Read as parameter files are (:func:`nerd_herd_ros.params.load_yaml`): ``1e-3`` is a number, a key
+    given twice is refused, and a syntax error is one line with its line and column.
+    """
     candidate = shipped_dir() / f"{name_or_path}.yaml"
     if isinstance(name_or_path, str) and "/" not in name_or_path and candidate.is_file():
-        label, text = f"{name_or_path}.yaml", candidate.read_text(encoding="utf-8")
-    else:
-        path = Path(name_or_path)
-        if not path.is_file():
-            known = ", ".join(shipped_names())
-            raise DefinitionError(f"{name_or_path}: no such definition file or shipped definition (shipped: {known})")
-        label, text = str(path), path.read_text(encoding="utf-8")
+        label = f"{name_or_path}.yaml"
+        try:
+            return label, safe_load(candidate.read_text(encoding="utf-8"))
+        except yaml.YAMLError as exc:
+            raise DefinitionError(f"{label}: {yaml_error_text(exc)}") from exc
+    path = Path(name_or_path)
+    if not path.is_file():
+        known = ", ".join(shipped_names())
+        raise DefinitionError(f"{name_or_path}: no such definition file or shipped definition (shipped: {known})")
     try:
-        return label, yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise DefinitionError(f"{label}: not valid YAML ({exc})") from exc
+        return str(path), load_yaml(path)
+    except ConfigError as exc:  # names the path
+        raise DefinitionError(str(exc)) from exc
 
 
 # -- references -------------------------------------------------------------------------------------------
