@@ -129,15 +129,17 @@ def robot_namespace(i: int) -> str:
     return f"robot_{int(i)}"
 
 
-def robot_topic(i: int, topic: str) -> str:
+def robot_topic(i: int, topic: str, absolute: bool = False) -> str:
     """The name of per-robot ``topic`` for robot ``i`` as seen from the root namespace.
 
     Used by the simulator, the one node that serves every robot; a robot's own
     nodes live in its namespace and use the relative names directly.
+    ``absolute`` gives the fully qualified name (``/robot_0/ir``), as the ROS
+    graph lists it.
     """
     if not _NAME.match(topic):
         raise ValueError(f"not a relative topic name of the contract: {topic!r}")
-    return f"{robot_namespace(i)}/{topic}"
+    return f"{'/' if absolute else ''}{robot_namespace(i)}/{topic}"
 
 
 def markdown_table() -> str:

@@ -8,6 +8,33 @@ from pathlib import Path
 import pytest
 
 
+@pytest.mark.parametrize(("heard", "recorded", "records", "expected"), [
+    ([3, 1], {"/robot_0/cmd_vel", "/robot_1/cmd_vel"}, None, []),
+    ([3, 1], None, None, []),  # no recorder
+    ([3, 0], None, None, [r"^/robot_1: its behavior was never heard; this process never discovered"]),
+    ([3, 2], {"/robot_0/cmd_vel", "/clock"}, None, [r"^/robot_1: the bag has no /robot_1/cmd_vel \(nor"]),
+    ([0, 2], {"/robot_1/cmd_vel"}, None, [r"^/robot_0: its behavior was never heard and the bag has no "
+                                          r"/robot_0/cmd_vel"]),
+    ([3, 2], {"/clock"}, r"/clock|.*/ir", []),  # cmd_vel not among the recorded topics: not missing
+])
+def test_a_robot_the_fleet_never_heard_from_is_said(heard: list[int], recorded: set[str] | None, records: str | None,
+                                                    expected: list[str]) -> None:
+    """In multi-process fleets (under load, on a domain ID in the ephemeral port range) this process sometimes
+    never discovered one robot's behavior_node: the bag lacked all its controller's topics and the summary
+    counted its time as '(none)', exit 0, without a word."""
+    import re
+
+    from nerd_herd_ros.ros.fleet import FleetResult, unheard_robots
+
+    match = (lambda _t: True) if records is None else (lambda t: re.fullmatch(records, t) is not None)
+    lines = unheard_robots(heard, recorded, match)
+    assert len(lines) == len(expected)
+    for line, pattern in zip(lines, expected, strict=True):
+        assert re.search(pattern, line), line
+    text = FleetResult(sim_time=1.0, warnings=lines).text()
+    assert all(f"WARNING: {line}" in text for line in lines)
+
+
 @pytest.mark.parametrize("executor", ["events", "single_threaded"])
 def test_one_process_fleet_records_every_tick(ros, tmp_path: Path, executor: str) -> None:
     from nerd_herd_ros.bag.reader import iter_messages
@@ -20,7 +47,7 @@ def test_one_process_fleet_records_every_tick(ros, tmp_path: Path, executor: str
                            "executor": executor, "record": str(bag), "learners": "yes", "lockstep_timeout": 5.0})
     result = Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
 
-    assert not result.failures and not result.interrupted
+    assert not result.failures and not result.interrupted and not result.warnings  # every robot heard
     assert result.sim_time == pytest.approx(duration)
     assert result.tables == str(tmp_path / "tables") and f"learned tables: {tmp_path / 'tables'}" in result.text()
     # Timed from the first simulated tick (t = dt) to the last (t = duration), inside the whole wall time.
@@ -94,20 +121,35 @@ def test_fleet_command_draws_the_picture_it_was_asked_for(ros, tmp_path: Path) -
     assert picture.stat().st_size > 0  # fleet.picture was accepted and then silently never drawn
 
 
-def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Path) -> None:
+def test_multi_process_fleet_records_and_reports_the_whole_run(ros, tmp_path: Path, monkeypatch) -> None:
     """The simulator must not run ahead of the monitor and the recorder: a short run used to end before they
     had discovered its topics (simulated 0.0 s, an empty bag, exit 0)."""
     from nerd_herd_ros.bag.reader import iter_messages
     from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros import fleet as rf
     from nerd_herd_ros.ros.fleet import Fleet
 
     n, duration = 2, 2.0
     bag = tmp_path / "bag"
     ff = load_fleet(None, {"robots": n, "task": "safe_wander", "duration": duration, "processes": "multi",
                            "record": str(bag)})
-    result = Fleet(ff, progress=False, table_dir=str(tmp_path / "tables")).run()
+    fleet = Fleet(ff, progress=False, table_dir=str(tmp_path / "tables"))
+    recorded_at_spawn: list[set[str]] = []
+    spawn = rf._spawn
+
+    def spawn_and_note(package: str, *args, **kwargs):
+        if package != "sim_node":
+            recorded_at_spawn.append(set(fleet.recorder.topics))
+        return spawn(package, *args, **kwargs)
+
+    monkeypatch.setattr(rf, "_spawn", spawn_and_note)
+    result = fleet.run()
 
     assert not result.failures and not result.interrupted
+    # The robots start only once the recorder takes the simulator's per-robot topics (the wait compared
+    # relative names with the recorder's absolute ones, so it waited for /clock and the status only).
+    sensors = {f"/robot_{i}/{name}" for i in range(n) for name in ("ir", "switches")}
+    assert len(recorded_at_spawn) == n and all(sensors <= seen for seen in recorded_at_spawn), recorded_at_spawn
     assert result.sim_time == pytest.approx(duration)
     dt = 1.0 / ff.world_config().sensors.rate
     names = {f"/robot_{i}/ir" for i in range(n)} | {"/clock"}

@@ -26,6 +26,7 @@ import tempfile
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,8 @@ class FleetResult:
     behavior_time: dict[str, float] = field(default_factory=dict)
     status: dict[str, str] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+    #: What the run lacks though no node failed (a robot this process never discovered).
+    warnings: list[str] = field(default_factory=list)
     interrupted: bool = False
     #: The signal that stopped the run early ("SIGINT", "SIGTERM"; "" if none did).
     stopped_by: str = ""
@@ -101,6 +104,8 @@ class FleetResult:
             lines.append(f"bag: {self.bag} ({sum(self.recorded.values())} messages)")
         if self.tables:
             lines.append(f"learned tables: {self.tables}")
+        for warning in self.warnings:
+            lines.append(f"WARNING: {warning}")
         for failure in self.failures:
             lines.append(f"FAILED: {failure}")
         if self.interrupted:
@@ -119,6 +124,8 @@ class FleetMonitor(Node):
         self.last: tuple[float, float, float] | None = None
         self.status: dict[str, str] = {}
         self.current = [""] * n
+        #: Behavior messages heard from each robot.
+        self.behavior_heard = [0] * n
         self.time_in: dict[str, float] = defaultdict(float)
         #: Messages this monitor received (clock, status, behavior): what the drain after a run watches.
         self.received = 0
@@ -153,7 +160,27 @@ class FleetMonitor(Node):
 
     def _on_behavior(self, i: int, msg: String) -> None:
         self.received += 1
+        self.behavior_heard[i] += 1
         self.current[i] = msg.data
+
+
+def unheard_robots(behavior_heard: list[int], recorded: set[str] | None,
+                   records: Callable[[str], bool] = lambda _topic: True) -> list[str]:
+    """One line per robot the fleet's process never heard from: no behavior message reached its monitor, or
+    (``recorded``: the recorder's topics, None without one) no ``cmd_vel`` of the robot is in the bag though
+    the recorder takes it.  Seen when DDS discovery between this process and one node process failed."""
+    lines = []
+    for i, heard in enumerate(behavior_heard):
+        cmd = topics.robot_topic(i, topics.CMD_VEL, absolute=True)
+        missing_in_bag = recorded is not None and records(cmd) and cmd not in recorded
+        if heard and not missing_in_bag:
+            continue
+        what = [text for text, lacking in ((f"its {topics.BEHAVIOR} was never heard", not heard),
+                                           (f"the bag has no {cmd} (nor the rest of its controller's topics)",
+                                            missing_in_bag)) if lacking]
+        lines.append(f"/{topics.robot_namespace(i)}: {' and '.join(what)}; this process never discovered its "
+                     "behavior node (DDS discovery), so the summary's behavior times count it as (none)")
+    return lines
 
 
 def _progress(t: float, total: float, wall: float, stream: Any = sys.stderr) -> None:
@@ -269,6 +296,10 @@ class Fleet:
         r.in_home = int(monitor.status.get("pucks_in_home", 0))
         r.collisions = int(monitor.status.get("robot_collisions", 0))
         r.behavior_time = dict(monitor.time_in)
+        if not r.interrupted and r.sim_time > 0:
+            rec = self.recorder
+            r.warnings.extend(unheard_robots(monitor.behavior_heard, None if rec is None else set(rec.topics),
+                                             (lambda _t: True) if rec is None else rec.matches))
 
     def _run_one_process(self) -> None:
         from behavior_node.node import BehaviorNode
@@ -363,8 +394,8 @@ class Fleet:
                       n: int) -> None:
         """Spin until the monitor sees the simulator's /clock and status and the recorder (if any) has
         subscribed to every simulator topic it records, or the simulator exited, or SIM_TOPICS_WAIT s passed."""
-        wanted = [topics.CLOCK, topics.GT_STATUS, *(topics.robot_topic(i, topics.IR) for i in range(n)),
-                  *(topics.robot_topic(i, topics.SWITCHES) for i in range(n))]
+        wanted = [topics.CLOCK, topics.GT_STATUS, *(topics.robot_topic(i, topics.IR, absolute=True) for i in range(n)),
+                  *(topics.robot_topic(i, topics.SWITCHES, absolute=True) for i in range(n))]
         deadline = time.monotonic() + SIM_TOPICS_WAIT
         while sim_proc.poll() is None and time.monotonic() < deadline and not self._stop.requested:
             executor.spin_once(timeout_sec=0.05)
