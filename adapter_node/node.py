@@ -84,6 +84,7 @@ from nerd_herd_ros.params import ConfigError
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 
 ARENA_FRAME = topics.ARENA_FRAME
 SENSOR_PUB_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -210,6 +211,7 @@ def switches_row(bumps: np.ndarray, cliff: bool, holding: bool | None) -> np.nda
 class AdapterNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("adapter_node", **kwargs)
+        self.clock_guard = guard_sim_clock(self)  # under use_sim_time: a negative /clock time is dropped
         p = {name: self._declare(name, *spec) for name, spec in PARAMETERS.items()}
         self.p = p
         if p["pose_source"] not in POSE_SOURCES:

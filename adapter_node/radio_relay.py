@@ -36,6 +36,7 @@ from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros.params import declare_value, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 
 QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 
@@ -51,6 +52,7 @@ PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
 class RadioRelay(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("radio_relay", **kwargs)
+        self.clock_guard = guard_sim_clock(self)  # under use_sim_time: a negative /clock time is dropped
         values = {}
         for name, (default, description, low, high) in PARAMETERS.items():
             values[name] = declare_value(self, name, default, description, low=low, high=high)

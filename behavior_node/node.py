@@ -43,6 +43,7 @@ from nerd_herd_ros.ros import convert
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 from nerd_herd_ros.ros.stamps import seconds_reader, to_seconds, to_time
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
@@ -71,6 +72,7 @@ NODE_PARAMETERS = ("task", "robot_id", "seed", "sensor_timeout", "progress_perio
 class BehaviorNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("behavior_node", **kwargs)  # type: ignore[arg-type]
+        self.clock_guard = guard_sim_clock(self)  # a negative /clock time is dropped, not fatal
         declare(self, BehaviorParams)
         self.task = declare_value(self, "task", "safe_wander", f"The compound behavior to run: {', '.join(TASKS)}.",
                                   choices=tuple(TASKS))
@@ -341,7 +343,9 @@ class BehaviorNode(Node):
         return (f"behavior_node robot_{self.robot_id}: {self.ticks} ticks, radio packets accepted "
                 f"{accepted} rejected {rejected}, dropped messages {self.rejected}, "
                 f"{self.repeated_stamps} sensor pairs with an answered stamp ignored, {self.unpaired_switches} "
-                f"switches and {self.unpaired_scans} scans dropped with their pair, {self.clock_jumps} clock jumps")
+                f"switches and {self.unpaired_scans} scans dropped with their pair, {self.clock_jumps} clock jumps"
+                + (f", {self.clock_guard.rejected} /clock messages with a negative time dropped"
+                   if self.clock_guard is not None and self.clock_guard.rejected else ""))
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

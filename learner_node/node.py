@@ -70,6 +70,7 @@ from nerd_herd_ros.rng import robot_stream
 from nerd_herd_ros.ros import learning_convert as lc
 from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 from nerd_herd_ros.ros.stamps import seconds_reader
 
 NODE_NAME = "learner_node"
@@ -133,6 +134,7 @@ class LearnerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self.clock_guard = guard_sim_clock(self)  # a negative /clock time is dropped, not fatal
         self._started = False
         self._destroyed = False
         self._lock_fd: int | None = None
@@ -460,7 +462,10 @@ class LearnerNode(Node):
         pc = float(self.learner.percent_correct()[0])
         pcv = float(self.learner.percent_correct(visited_only=True)[0])
         visited = f"{pcv:.0f} % over visited conditions" if math.isfinite(pcv) else "no condition visited"
-        dropped = ", ".join(f"{v} {k}" for k, v in self.dropped.items() if v) or "none"
+        counts = dict(self.dropped)
+        if self.clock_guard is not None and self.clock_guard.rejected:
+            counts["/clock (negative time)"] = self.clock_guard.rejected
+        dropped = ", ".join(f"{v} {k}" for k, v in counts.items() if v) or "none"
         return (f"learner_node robot {self.robot_id}: {self.events_applied} events, {pc:.0f} % of Table 8.1 "
                 f"({visited}), {self.saves} saves ({self.save_failures} failed), dropped input: {dropped}")
 

@@ -39,6 +39,7 @@ from nerd_herd_ros.radio import PACKET_LEN
 from nerd_herd_ros.ros import convert, markers
 from nerd_herd_ros.ros.params import declare, declare_value, read, warn_undeclared
 from nerd_herd_ros.ros.run import run_node, user_args
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 from nerd_herd_ros.ros.stamps import to_seconds, to_time
 from nerd_herd_ros.sim.config import SimConfig
 from nerd_herd_ros.sim.simulator import Simulator
@@ -56,6 +57,7 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
 class SimNode(Node):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("sim_node", **kwargs)  # type: ignore[arg-type]
+        self.clock_guard = guard_sim_clock(self)  # under use_sim_time: a negative /clock time is dropped
         declare(self, SimConfig)
         self.mode: str = declare_value(self, "mode", "lockstep", "lockstep: wait for every robot's command each "
                                        "tick; free: step on a wall-clock timer at real_time_factor.",

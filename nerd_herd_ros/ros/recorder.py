@@ -56,6 +56,7 @@ from rclpy.qos import (
 from nerd_herd_ros.bag import metadata as md
 from nerd_herd_ros.bag import msgdefs
 from nerd_herd_ros.bag.writer import DEFAULT_CHUNK_INTERVAL, DEFAULT_CHUNK_SIZE, BagError, BagWriter
+from nerd_herd_ros.ros.simclock import guard_sim_clock
 
 #: Everything of the fleet: all robots' topics (sensors, commands, behavior, learner tables), /clock, ground truth.
 DEFAULT_INCLUDE: tuple[str, ...] = ("/robot_*/**", "/clock", "/ground_truth/**", "/**/learner/table")
@@ -211,6 +212,7 @@ class Recorder:
             self.node = Node(node_name, context=node_or_context,
                              parameter_overrides=[Parameter("use_sim_time", value=bool(use_sim_time))])
             self._own_node = True
+        guard_sim_clock(self.node)  # a negative /clock time would end the recording (rclpy's TimeSource)
         self.out_dir = Path(out_dir)
         self.include = tuple(include)
         self.exclude = tuple(exclude)

@@ -1,0 +1,98 @@
+"""A /clock message with a negative time is dropped and counted by every node on sim time, over real DDS.
+
+rclpy's TimeSource raised ValueError ("Seconds value must not be negative") out of the executor's spin:
+behavior_node, learner_node and `nerd_herd record --use-sim-time` each died of one such message.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+
+def _behavior() -> Any:
+    from rclpy.parameter import Parameter
+
+    from behavior_node.node import BehaviorNode
+
+    return BehaviorNode(namespace="robot_0", parameter_overrides=[Parameter("use_sim_time", value=True)])
+
+
+def _learner() -> Any:
+    from rclpy.parameter import Parameter
+
+    from learner_node.node import LearnerNode
+
+    return LearnerNode(namespace="robot_0", parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                                  Parameter("table_file", value="")])
+
+
+def _recorder(tmp: Path) -> Any:
+    from nerd_herd_ros.ros.recorder import Recorder
+
+    rec = Recorder(None, tmp / "bag", use_sim_time=True, include=["/clock"])
+    rec.start()
+    return rec
+
+
+@pytest.mark.parametrize("kind", ["behavior_node", "learner_node", "recorder"])
+def test_a_negative_clock_time_is_dropped_and_counted(ros, tmp_path: Path, kind: str) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from nerd_herd_ros.ros.simclock import SimClockGuard, guard_sim_clock
+
+    rec = _recorder(tmp_path) if kind == "recorder" else None
+    node = rec.node if rec is not None else (_behavior() if kind == "behavior_node" else _learner())
+    guard = node._time_source._clock_sub.callback  # rclpy's TimeSource subscription
+    assert isinstance(guard, SimClockGuard)  # installed by the node (or the recorder)
+    assert guard_sim_clock(node) is guard  # once
+    driver = Node("clock_driver")
+    pub = driver.create_publisher(Clock, "/clock", 10)
+    executor = SingleThreadedExecutor()
+    for n in (node, driver):
+        executor.add_node(n)
+    try:
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        good = Clock()
+        good.clock.sec = 7
+        bad = Clock()
+        bad.clock.sec, bad.clock.nanosec = -5, 3
+        for msg in (good, bad):
+            pub.publish(msg)
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)  # raised ValueError here
+        assert guard.rejected == 1
+        assert node.get_clock().now().nanoseconds == 7_000_000_000  # sim time keeps the last good value
+        if kind == "behavior_node":
+            assert "1 /clock messages with a negative time dropped" in node.summary()
+        elif kind == "learner_node":
+            assert "1 /clock (negative time)" in node.summary()
+    finally:
+        for n in (node, driver):
+            executor.remove_node(n)
+        if rec is not None:
+            rec.close()
+        else:
+            node.destroy_node()
+        driver.destroy_node()
+        executor.shutdown()
+
+
+def test_a_node_without_sim_time_has_no_guard(ros) -> None:
+    from rclpy.node import Node
+
+    from nerd_herd_ros.ros.simclock import guard_sim_clock
+
+    node = Node("wall_time_node")
+    try:
+        assert guard_sim_clock(node) is None
+    finally:
+        node.destroy_node()
