@@ -81,7 +81,11 @@ def _os_error(exc: OSError) -> str:
 
 def console() -> int:
     """The ``nerd_herd`` console script."""
-    return main(program=True)
+    try:
+        return main(program=True)
+    except KeyboardInterrupt:  # before the command ran: while its modules were imported, or the parsing
+        print("nerd_herd: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

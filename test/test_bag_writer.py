@@ -639,6 +639,7 @@ def test_cli_turns_bag_and_os_errors_into_one_line(monkeypatch: pytest.MonkeyPat
     (["info", "--recover", "{bag}"], "crashed_recovered"),
     (["info", "{bag}", "--recover", "{tmp}/elsewhere"], "elsewhere"),
     (["info", "--recover", "{tmp}/elsewhere", "{bag}"], "elsewhere"),
+    (["info", "--recover", "{bag}", "{tmp}/elsewhere"], "elsewhere"),  # was: "no bag at .../elsewhere"
 ])
 def test_info_recover_parses_unambiguously(tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str],
                                            out: str) -> None:

@@ -201,3 +201,17 @@ def test_a_stop_signal_during_kernel_compilation_is_held_until_the_compiler_retu
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["returned from C [1, 2]", stopped_by], (proc.stdout, proc.stderr)
     assert "Exception ignored" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_ctrl_c_before_the_command_runs_is_one_line(monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C in the first few tenths of a second (the commands' modules being imported) gave a
+    KeyboardInterrupt traceback through build_parser."""
+    from nerd_herd_ros import cli
+
+    def interrupted_import() -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted_import)
+    assert cli.console() == 130
+    assert capsys.readouterr().err == "nerd_herd: interrupted\n"

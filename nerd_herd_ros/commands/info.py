@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("bag", nargs="?", help="bag directory or .mcap file")
     p.add_argument("--recover", nargs="?", const="", metavar="OUT",
                    help="rewrite every complete message of a truncated bag into a new, finished bag OUT "
-                   "(default: BAG_recovered; `info --recover BAG` recovers BAG into BAG_recovered)")
+                   "(default: BAG_recovered; `info --recover BAG` recovers BAG into BAG_recovered, "
+                   "`info --recover BAG OUT` into OUT)")
     p.add_argument("--verify", action="store_true",
                    help="also read every chunk and check its CRC (the summary of a finished bag is otherwise "
                    "trusted): damaged chunks are listed and the exit code is 1")
@@ -54,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
             print("nerd_herd info: a bag (directory or .mcap file) is required", file=sys.stderr)
             return 2
         args.bag, args.recover = args.recover, ""  # `info --recover BAG`: BAG is the bag, not the output
+    elif args.recover and not Path(args.bag).exists() and Path(args.recover).exists():
+        args.bag, args.recover = args.recover, args.bag  # `info --recover BAG OUT`: the order a user means
     path = Path(args.bag)
     try:
         if args.recover is not None:
