@@ -347,3 +347,40 @@ def test_load_yaml_reads_a_pipe_as_a_stream(tmp_path: Path) -> None:
             read_small_file(fifo, 100, timeout=0.3)
     finally:
         os.close(silent_open)
+
+
+_WORLD = (REPO / "config" / "world.yaml").read_text()
+
+
+@pytest.mark.parametrize(("text", "code", "message"), [
+    # one /** file for every node, as the README and launch/fleet.launch.py suggest (was refused: "task: neither
+    # a world field nor a sim_node parameter")
+    (_WORLD.replace("  ros__parameters:\n", "  ros__parameters:\n    task: forage\n    sensor_timeout: 0.5\n"
+                    "    home: {margin: 0.2}\n    table_file: ''\n", 1), 0,
+     r"valid: 5 robots.*behavior_node: home\.margin, seed, sensor_timeout, task; learner_node: seed, table_file"),
+    # node sections were never read: a typo in one validated
+    (_WORLD + "/**/behavior_node:\n  ros__parameters:\n    tsak: forage\n", 2,
+     r"/\*\*/behavior_node: tsak: no node of this package declares it; did you mean task\?"),
+    (_WORLD + "/**/behaviour_node:\n  ros__parameters:\n    task: forage\n", 2,
+     r"/\*\*/behaviour_node: configures no node of this package .*did you mean behavior_node\?"),
+    (_WORLD + "/robot_0/learner_node:\n  ros__parameters:\n    task: forage\n", 2,
+     r"task: a parameter of behavior_node, not of learner_node"),
+    (_WORLD + "/**/learner_node:\n  ros__parameters:\n    use_sim_time: true\n", 0, r"valid: 5 robots"),
+    ("/**:\n  ros__parameters:\n    home: {margin: -3}\n", 2, r"behavior_node: home\.margin: -3.0 is outside"),
+    ("/**:\n  ros__parameters:\n    robots: {count: two}\n", 2, r"sim_node: robots\.count"),
+    ("/**:\n  ros__parameters:\n    robts: {count: 3}\n", 2, r"robts\.count: no node of this package declares it"),
+])
+def test_config_command_checks_a_file_against_every_node(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                          text: str, code: int, message: str) -> None:
+    import re
+
+    from nerd_herd_ros.cli import main
+
+    f = tmp_path / "params.yaml"
+    f.write_text(text)
+    assert main(["config", str(f)]) == code
+    captured = capsys.readouterr()
+    out = captured.out if code == 0 else captured.err
+    assert re.search(message, out), out
+    if code:
+        assert out.startswith(f"nerd_herd config: invalid configuration: {f}: ") and out.count("\n") == 1

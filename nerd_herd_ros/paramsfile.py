@@ -1,0 +1,137 @@
+"""A params YAML checked against every node of the package (``nerd_herd config FILE``).
+
+One file with a ``/**:`` section may configure the simulator, the behavior
+nodes and the learners at once (ROS gives each node the names it declares
+and ignores the rest).  So a name is accepted if *some* node of the package
+declares it, a section for one node (``/**/behavior_node:``,
+``/robot_0/learner_node:``) only holds names that node declares, and the
+values of the world, the behaviors and the learner are checked as each node
+checks them at start-up.  A misspelt name or node would otherwise configure
+nothing, silently.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from nerd_herd_ros.behaviors.params import BehaviorParams
+from nerd_herd_ros.learning import LearnerParams
+from nerd_herd_ros.params import (
+    WILDCARDS,
+    ConfigError,
+    _is_section,
+    _nested,
+    build,
+    leaf_specs,
+    load_yaml,
+    unflatten,
+)
+from nerd_herd_ros.sim.config import SimConfig
+from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM_NODE_PARAMETERS
+
+#: The configuration each node builds from its parameters (the values checked here).
+CHECKED: dict[str, type] = {"sim_node": SimConfig, "behavior_node": BehaviorParams, "learner_node": LearnerParams}
+
+
+def core_parameters() -> dict[str, tuple[str, ...]]:
+    """The parameters known without ROS: the world's, sim_node's, the behaviors' and the learner's."""
+    owners: dict[str, list[str]] = {}
+    groups = [("sim_node", list(SIM_NODE_PARAMETERS))] + [
+        (node, [spec.name for spec in leaf_specs(cls)]) for node, cls in CHECKED.items()]
+    for node, names in groups:
+        for name in names:
+            owners.setdefault(name, [])
+            if node not in owners[name]:
+                owners[name].append(node)
+    return {name: tuple(nodes) for name, nodes in owners.items()}
+
+
+@dataclass
+class FileCheck:
+    world: SimConfig
+    #: node -> the names the file gives it, for every node it configures.
+    names: dict[str, list[str]] = field(default_factory=dict)
+
+
+def _leaves(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"robots": {"count": 3}}`` -> ``{"robots.count": 3}`` (lists are values)."""
+    out: dict[str, Any] = {}
+    for key, value in params.items():
+        if isinstance(value, Mapping) and value:
+            out.update(_leaves(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _sections(document: Any) -> list[tuple[str, Mapping[str, Any]]]:
+    if not isinstance(document, Mapping):
+        raise ConfigError(f"<root>: expected a mapping, got {type(document).__name__}")
+    keys = [k for k in document if _is_section(document[k])]
+    if not keys:
+        return [("/**", document)]  # a bare mapping of parameters
+    plain = [k for k in document if k not in keys]
+    if plain:
+        raise ConfigError(f"{plain[0]}: a plain key beside node sections ({', '.join(map(str, keys))}); "
+                          "ROS reads only a section's ros__parameters, so put it under one")
+    out = []
+    for key in keys:
+        extra = sorted(map(str, set(document[key]) - {"ros__parameters"}))
+        if extra:
+            raise ConfigError(f"{key}.{extra[0]}: a node section holds only ros__parameters")
+        params = document[key]["ros__parameters"]
+        if params is None:
+            params = {}
+        if not isinstance(params, Mapping):
+            raise ConfigError(f"{key}.ros__parameters: expected a mapping, got {type(params).__name__}")
+        out.append((str(key), params))
+    return out
+
+
+def check_params_file(path: str | Path, owners: Mapping[str, Sequence[str]]) -> FileCheck:
+    """Check the params file ``path`` against ``owners`` (parameter name -> the nodes declaring it).
+
+    Raises :class:`~nerd_herd_ros.params.ConfigError` naming the file, the section and the name.
+    """
+    try:
+        document = load_yaml(path)
+        return _check(document, owners)
+    except ConfigError as exc:
+        text = str(exc)
+        raise ConfigError(text if text.startswith(f"{path}:") else f"{path}: {text}") from exc
+
+
+def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
+    nodes = sorted({n for ns in owners.values() for n in ns})
+    per_node: dict[str, dict[str, Any]] = {}
+    for key, params in _sections(document):
+        wildcard = key in WILDCARDS
+        node = key.strip("/").split("/")[-1]
+        if not wildcard and node not in nodes:
+            close = difflib.get_close_matches(node, nodes, n=1)
+            raise ConfigError(f"{key}: configures no node of this package (its nodes: {', '.join(nodes)})"
+                              + (f"; did you mean {close[0]}?" if close else ""))
+        for name, value in _leaves(_nested(params)).items():
+            declared_by = owners.get(name)
+            where = f"{key}: {name}"
+            if not declared_by:
+                close = difflib.get_close_matches(name, list(owners), n=1)
+                raise ConfigError(f"{where}: no node of this package declares it"
+                                  + (f"; did you mean {close[0]}?" if close else ""))
+            if not wildcard and node not in declared_by:
+                raise ConfigError(f"{where}: a parameter of {', '.join(declared_by)}, not of {node}")
+            for owner in (declared_by if wildcard else (node,)):
+                per_node.setdefault(owner, {})[name] = value
+    checked = {}
+    for node, cls in CHECKED.items():
+        known = {spec.name for spec in leaf_specs(cls)}
+        given = {k: v for k, v in per_node.get(node, {}).items() if k in known}
+        try:
+            checked[node] = build(cls, unflatten(given))
+        except ConfigError as exc:
+            raise ConfigError(f"{node}: {exc}") from exc
+    return FileCheck(world=checked["sim_node"], names={n: sorted(v) for n, v in sorted(per_node.items())})
