@@ -42,6 +42,9 @@ def test_headless_demo_runs_with_good_flags(tmp_path: Path, capsys: pytest.Captu
     out = capsys.readouterr().out
     assert code == 0
     assert "2 robots, task safe_wander, 1 s simulated, headless" in out
+    # --out was silently ignored: now the run says it writes nothing there
+    assert f"no bag or picture is written (nothing goes to {tmp_path / 'demo'}" in out
+    assert not (tmp_path / "demo").exists()
 
 
 VIEW_BAD = [

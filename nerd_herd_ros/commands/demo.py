@@ -19,7 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=180.0, help="simulated seconds (default 180)")
     p.add_argument("--task", default="forage", help="task of every robot (default forage)")
     p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
-    p.add_argument("--out", default="nerd_herd_demo", help="output directory (default ./nerd_herd_demo)")
+    p.add_argument("--out", default="nerd_herd_demo",
+                   help="output directory of the bag and the picture (default ./nerd_herd_demo; --headless "
+                   "writes neither)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag (and draw no picture)")
     p.add_argument("--headless", action="store_true", help="no ROS: simulator and controllers in one loop")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -62,7 +64,8 @@ def _headless(args: argparse.Namespace, out: Path) -> int:
     # the same FleetConfig checks as the ROS path (robots, task, duration, seed), ConfigError otherwise
     ff = load_fleet(None, {"robots": args.robots, "duration": args.duration, "task": args.task, "seed": args.seed})
     fc = ff.fleet
-    print(f"nerd_herd demo: {fc.robots} robots, task {fc.task}, {fc.duration:.0f} s simulated, headless")
+    print(f"nerd_herd demo: {fc.robots} robots, task {fc.task}, {fc.duration:.0f} s simulated, headless: "
+          f"no bag or picture is written (nothing goes to {out}; they need the ROS run, without --headless)")
     from nerd_herd_ros.behaviors.params import BehaviorParams
     from nerd_herd_ros.learning import LearnerParams
     from nerd_herd_ros.params import build
