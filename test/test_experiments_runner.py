@@ -235,3 +235,17 @@ def test_cli_reanalyse_refuses_protocol_flags_it_would_ignore(finished: Path, mo
     assert f"{extra[0]} would have no effect" in err and "Traceback" not in err
     assert _snapshot(finished / "fake") == before
     assert main(["experiment", "fake", "--reanalyse", "--out", str(finished), "--quiet"]) == 0
+
+
+@pytest.mark.parametrize(("sizes", "text"), [
+    ([], "5 robots"),
+    ([3, 3], "3 robots"),
+    ([2, 3, 2], "2 or 3 robots (by cell; at most 5)"),  # was "5 robots" for `following --robots 5`
+    ([1, 2, 4], "1, 2 or 4 robots (by cell; at most 5)"),
+])
+def test_the_protocol_line_names_the_group_sizes_run(sizes: list[int], text: str) -> None:
+    protocol = Protocol(trials=1, robots=5, duration=1.0, options={})
+    analysis = Analysis(headline={}, verdict="reproduced", section="body", figures=[])
+    rows = [{"cell": k, "trial": 0, "robots": n} for k, n in enumerate(sizes)]
+    md = runner.section_markdown(FakeExperiment(), protocol, analysis, 0, 1.0, 1, len(rows), rows)
+    assert f"per cell), {text}, 1 simulated s per trial" in md

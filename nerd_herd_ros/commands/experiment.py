@@ -131,7 +131,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", help="experiment name, 'all' or 'list'")
     p.add_argument("--out", default="results", help="results directory (default: results)")
     p.add_argument("--trials", type=int, default=None, help="trials per cell (default: the thesis's protocol)")
-    p.add_argument("--robots", type=int, default=None, help="robots per trial (default: the protocol's)")
+    p.add_argument("--robots", type=int, default=None,
+                   help="robots per trial (default: the protocol's); where the experiment compares group sizes "
+                   "(following, aggregation, ...), the largest size run: smaller sizes are kept, larger ones dropped")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds per trial")
     p.add_argument("--seed", type=int, default=None, help="seed of the run's SeedSequence (default 0)")
     p.add_argument("--jobs", type=positive_int, default=None,

@@ -434,15 +434,25 @@ def _cell_times(rows: Sequence[Mapping[str, Any]], key: str = WALL) -> dict[str,
 
 
 def section_markdown(experiment: Experiment, protocol: Protocol, analysis: Analysis, seed: int,
-                     trials_elapsed: float, jobs: int, n_trials: int) -> str:
-    """The experiment's report section: heading, thesis claim, protocol and time, body, verdict."""
+                     trials_elapsed: float, jobs: int, n_trials: int,
+                     rows: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The experiment's report section: heading, thesis claim, protocol and time, body, verdict.
+
+    Where the cells set the group size (``rows`` have a ``robots`` column that varies), the protocol line
+    names the sizes run: ``--robots`` then only capped them.
+    """
     opts = ", ".join(f"{k} {v}" for k, v in protocol.options.items())
+    sizes = sorted({int(r["robots"]) for r in rows if "robots" in r})
+    if len(sizes) > 1:
+        robots = f"{', '.join(map(str, sizes[:-1]))} or {sizes[-1]} robots (by cell; at most {protocol.robots})"
+    else:
+        robots = f"{sizes[0] if sizes else protocol.robots} robots"
     lines = [
         f"## {experiment.name}: {experiment.title}",
         "",
         f"**Thesis.** {experiment.claim}",
         "",
-        f"**Protocol.** {n_trials} trials ({protocol.trials} per cell), {protocol.robots} robots, "
+        f"**Protocol.** {n_trials} trials ({protocol.trials} per cell), {robots}, "
         f"{protocol.duration:g} simulated s per trial" + (f"; options: {opts}" if opts else "") + f"; seed {seed}. "
         f"Wall-clock time of the trials: {trials_elapsed:.1f} s with {jobs} worker(s).",
         "",
@@ -538,7 +548,7 @@ def _finish(experiment: Experiment, protocol: Protocol, rows: list[dict[str, Any
             trials_elapsed: float, jobs: int, start: float, total: float | None = None) -> tuple[Analysis, str]:
     """Analyse the rows and write section.md and summary.json (``total``: the run's seconds, default: since start)."""
     analysis = experiment.analyse(rows, protocol, out_dir)
-    section = section_markdown(experiment, protocol, analysis, seed, trials_elapsed, jobs, len(rows))
+    section = section_markdown(experiment, protocol, analysis, seed, trials_elapsed, jobs, len(rows), rows)
     (out_dir / "section.md").write_text(section.replace(FIGDIR, ""))
     write_json(out_dir / "summary.json", {
         "experiment": experiment.name,
