@@ -375,3 +375,17 @@ def test_one_trial_gives_no_confidence_interval(tmp_path: Path) -> None:
     exp = registry.get("following")
     one = exp.analyse(_following_rows({2: [100.0], 3: [101.0]}), exp.protocol.replaced(trials=1), tmp_path)
     assert "95 % bootstrap CI –" in one.section and "1.01–1.01" not in one.section and "nan" not in one.section
+
+
+def test_following_with_every_pair_censored_is_not_reproduced(tmp_path: Path) -> None:
+    """Trials so short that every pair was still following at the cap were 'reproduced' (the means equal the
+    cap) with 'the 95 % interval of the ratio is wide (1.00-1.00)'."""
+    exp = registry.get("following")
+    protocol = exp.protocol.replaced(2, None, 30.0, {})
+    rows = [{"cell": c, "trial": k, "seed": 10 * c + k, "robots": n, "pair_duration_s": [30.0] * (n - 1),
+             "pair_censored": [True] * (n - 1), "mean_pair_duration_s": 30.0, "queue_intact_s": 30.0}
+            for c, n in enumerate((2, 3)) for k in range(4)]
+    analysis = exp.analyse(rows, protocol, tmp_path)
+    assert analysis.verdict == "partly reproduced"
+    assert "Every pair was still following at the 30-s cap" in analysis.section
+    assert "interval of the ratio is wide" not in analysis.section

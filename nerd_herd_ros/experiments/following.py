@@ -196,6 +196,7 @@ class FollowingExperiment(Experiment):
 
         tests: dict[str, Any] = {}
         close = None
+        all_censored = bool(rows) and all(all(cens[n]) for n in sizes)
         if 2 in sizes and 3 in sizes:
             w = stats.compare(trial_mean[2], trial_mean[3])
             lr = c4.logrank(pair[2], cens[2], pair[3], cens[3])
@@ -207,7 +208,7 @@ class FollowingExperiment(Experiment):
             # "no significant difference" counts only if a test could be run (fewer than two trials or pairs
             # per size: both p-values n/a, no evidence either way)
             tested = math.isfinite(w.p_value) or math.isfinite(float(lr["p_value"]))
-            if not tested:
+            if not tested or all_censored:  # every pair still following at the cap: the durations are the cap
                 verdict = PARTLY
             elif not significant and close:
                 verdict = REPRODUCED
@@ -270,10 +271,14 @@ class FollowingExperiment(Experiment):
                 f"We call the means nearly identical when they differ by at most "
                 f"{100 * float(o['nearly_identical']):.0f} % of the two-robot mean: "
                 + ("they do." if close else "they do not.")
-                + f" The 95 % interval of the ratio is wide ({c4.fmt(ratio['ci_low'], '.2f')}–"
-                f"{c4.fmt(ratio['ci_high'], '.2f')}): with "
-                f"{len(trial_mean[2])} trials per size the data cannot exclude differences of that size either way. "
-                "By position in the queue of three: "
+                + (f" The 95 % interval of the ratio is wide ({c4.fmt(ratio['ci_low'], '.2f')}–"
+                   f"{c4.fmt(ratio['ci_high'], '.2f')}): with "
+                   f"{len(trial_mean[2])} trials per size the data cannot exclude differences of that size either "
+                   "way. " if _wide(ratio, float(o["nearly_identical"])) else " ")
+                + (f"Every pair was still following at the {cap:g}-s cap, so every duration is the cap and the "
+                   "comparison says nothing about how long following lasts: run longer trials (--duration). "
+                   if all_censored else "")
+                + "By position in the queue of three: "
                 + ", ".join(f"pair {k + 1} (robot {k + 1} behind robot {k}) {stats.mean(v):.1f} s"
                             for k, v in enumerate(zip(*[r["pair_duration_s"] for r in by[3]], strict=True)))
                 + ". The queue of three as a whole stays intact only until its first pair fails, which is shorter "
@@ -303,3 +308,9 @@ class FollowingExperiment(Experiment):
 
 
 __all__ = ["DEFAULT_OPTIONS", "OPTION_RANGES", "FollowingExperiment", "following_now", "queue_poses"]
+
+
+def _wide(ratio: dict[str, Any], tolerance: float) -> bool:
+    """Whether the ratio's 95 % interval is wider than the "nearly identical" tolerance (or unknown)."""
+    low, high = float(ratio["ci_low"]), float(ratio["ci_high"])
+    return not (math.isfinite(low) and math.isfinite(high)) or high - low > tolerance
