@@ -4,8 +4,8 @@
   <name>nerd_herd_ros</name>
   <version>0.1.0</version>
   <description>
-    Reproduction of Mataric's 1994 thesis "Interaction and Intelligence in
-    Behavior-Based Systems" (robot fleets, basic behaviors, learning) as a
+    Reproduction of Mataric's 1994 thesis "Interaction and Intelligent
+    Behavior" (robot fleets, basic behaviors, learning) as a
     ROS-free Python core with thin rclpy adapter nodes.
   </description>
   <maintainer email="nerd-herd@example.org">nerd_herd_ros developers</maintainer>

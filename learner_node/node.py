@@ -100,7 +100,8 @@ NODE_PARAMETERS: dict[str, tuple[Any, str, float | None, float | None]] = {
                        "30 s, i.e. at least twice per sim-minute).", 0.01, 30.0),
     "save_period": (60.0, "Save the table at least this often while it changes, seconds (0 = only on shutdown).",
                     0.0, 1e9),
-    "table_file": ("", "Where the learned table is saved and restored; '' disables persistence. Default: "
+    "table_file": ("", "Where the learned table is saved and restored; '' disables persistence (in a shell: "
+                   "-p \"table_file:=''\"). Default: "
                    "$ROS_HOME/nerd_herd/<namespace>_learner.json ($ROS_HOME defaults to ~/.ros).", None, None),
     "start_fresh": (False, "Start from the initial table (Table 8.2) and move an existing table file aside instead "
                     "of restoring it; without it an unusable file stops the node.", None, None),

@@ -343,3 +343,16 @@ def test_a_node_signalled_while_it_starts_stops_cleanly(ros, tmp_path: Path) -> 
     node.send_signal(signal.SIGINT)  # at once: the child is still starting its interpreter
     assert node.wait(timeout=60) == 0
     assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])  # this process: unblocked again
+
+
+@pytest.mark.parametrize(("task", "learners", "made"), [("safe_wander", "no", False), ("learned", "yes", True)])
+def test_a_fleet_makes_a_table_directory_only_for_learners(monkeypatch, task: str, learners: str, made: bool) -> None:
+    """Every fleet or demo run left an empty /tmp/nerd_herd_tables_* behind, learners or not."""
+    from nerd_herd_ros.fleet import load_fleet
+    from nerd_herd_ros.ros import fleet as rf
+
+    calls: list[str] = []
+    monkeypatch.setattr(rf.tempfile, "mkdtemp", lambda prefix="", **_kw: calls.append(prefix) or f"/nowhere/{prefix}")
+    ff = load_fleet(None, {"robots": 2, "task": task, "learners": learners})
+    fleet = rf.Fleet(ff, progress=False)
+    assert (calls == ["nerd_herd_tables_"]) is made and bool(fleet.table_dir) is made

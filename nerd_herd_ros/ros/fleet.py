@@ -229,7 +229,8 @@ class Fleet:
     def __init__(self, ff: FleetFile, progress: bool = True, table_dir: str | None = None) -> None:
         self.ff = ff
         self.progress = progress
-        self.table_dir = table_dir or tempfile.mkdtemp(prefix="nerd_herd_tables_")
+        # the learners' tables (a fleet without learners makes no directory)
+        self.table_dir = table_dir or (tempfile.mkdtemp(prefix="nerd_herd_tables_") if ff.with_learners else "")
         self.result = FleetResult()
         #: Wall seconds the drain after the last tick took (see :meth:`_drain`).
         self.drain_time = 0.0
