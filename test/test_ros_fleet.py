@@ -356,3 +356,22 @@ def test_a_fleet_makes_a_table_directory_only_for_learners(monkeypatch, task: st
     ff = load_fleet(None, {"robots": 2, "task": task, "learners": learners})
     fleet = rf.Fleet(ff, progress=False)
     assert (calls == ["nerd_herd_tables_"]) is made and bool(fleet.table_dir) is made
+
+
+@pytest.mark.parametrize(("result", "code", "line"), [
+    ({}, 0, None),
+    ({"interrupted": True, "stopped_by": "SIGINT"}, 130, "interrupted before the end of the run"),
+    ({"interrupted": True, "stopped_by": "SIGTERM"}, 143, "interrupted before the end of the run"),
+    # Ctrl-C while the nodes shut down after a complete run: exit 0 and the picture drawn, as if not pressed
+    ({"stopped_by": "SIGINT"}, 130, "SIGINT while the fleet shut down, after the run had ended: these results are "
+     "complete"),
+    ({"stopped_by": "SIGINT", "failures": ["x"]}, 1, "FAILED: x"),
+])
+def test_fleet_exit_codes(result: dict, code: int, line: str | None) -> None:
+    from nerd_herd_ros.commands.fleet import exit_code
+    from nerd_herd_ros.ros.fleet import FleetResult
+
+    r = FleetResult(**result)
+    assert exit_code(r) == code
+    if line is not None:
+        assert line in r.text().splitlines()

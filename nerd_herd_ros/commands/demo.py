@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
           f"(ROS_DOMAIN_ID={_domain()}), one process, lockstep", flush=True)
     result = Fleet(ff, progress=not args.quiet).run()
     print(result.text())
-    if picture and result.bag:
+    if picture and result.bag and not result.stopped_by:  # stopped (even after the run's end): no picture
         from nerd_herd_ros.commands.fleet import draw_picture
 
         draw_picture(result.bag, picture)

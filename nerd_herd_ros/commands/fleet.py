@@ -32,7 +32,8 @@ def exit_code(result: object) -> int:
     """1 if a node failed; 143 if SIGTERM stopped the run early, 130 if Ctrl-C did; else 0."""
     if getattr(result, "failures", None):
         return 1
-    if getattr(result, "interrupted", False):
+    # a signal during the shutdown, after a complete run, is still the user's stop (no picture is drawn)
+    if getattr(result, "interrupted", False) or getattr(result, "stopped_by", ""):
         return 143 if getattr(result, "stopped_by", "") == "SIGTERM" else 130
     return 0
 
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     ff = load_fleet(args.config, overrides)
     result = Fleet(ff, progress=not args.quiet).run()
     print(result.text())
-    if ff.fleet.picture and result.bag:
+    if ff.fleet.picture and result.bag and not result.stopped_by:
         draw_picture(result.bag, ff.fleet.picture)
     return exit_code(result)
 

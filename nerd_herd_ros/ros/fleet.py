@@ -110,6 +110,9 @@ class FleetResult:
             lines.append(f"FAILED: {failure}")
         if self.interrupted:
             lines.append("interrupted before the end of the run")
+        elif self.stopped_by:
+            lines.append(f"{self.stopped_by} while the fleet shut down, after the run had ended: these results "
+                         "are complete")
         return "\n".join(lines)
 
 
