@@ -22,6 +22,8 @@ From sim_node's topics (see :mod:`nerd_herd_ros.topics`):
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -58,6 +60,7 @@ class BagGroundTruth:
     truncated: bool  # a file ended without its footer (crash-recovered bag)
     notes: list[str] = field(default_factory=list)  # what had to be guessed
     time_origin: float = 0.0  # stamp (s) that elapsed time 0 stands for
+    skipped: dict[str, int] = field(default_factory=dict)  # messages per topic that could not be decoded
 
     def status_series(self, key: str) -> tuple[np.ndarray, list[str]]:
         """Times and values of one status key (frames without it are skipped)."""
@@ -145,6 +148,31 @@ class _Reader:
             self.errors.append(f"{file.name}: no footer (recorder did not finish the file)")
 
 
+#: The message type each ground-truth topic must have.
+_EXPECTED = {GT_POSES: ("geometry_msgs/msg/PoseArray",), GT_PUCKS: ("geometry_msgs/msg/PoseArray",),
+             GT_MARKERS: ("visualization_msgs/msg/MarkerArray",), GT_STATUS: ("diagnostic_msgs/msg/DiagnosticArray",)}
+
+
+class _Undecodable(Exception):
+    """One message that cannot be decoded (``str()`` says why)."""
+
+
+def _one_line(exc: BaseException, limit: int = 160) -> str:
+    mod, name = type(exc).__module__, type(exc).__name__
+    kind = name if mod == "builtins" or "._" in mod else f"{mod}.{name}"  # struct.error, InvalidResourceName
+    text = " ".join(f"{kind}: {exc}".split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _channel_problem(channel: object, schema: object) -> str | None:
+    """Why messages on ``channel`` are not what its topic needs (a wrong type), or None."""
+    name = str(getattr(schema, "name", ""))
+    want = _EXPECTED.get(channel.topic)  # type: ignore[attr-defined]
+    if want is None or name in want or name.replace("/msg/", "/") in (w.replace("/msg/", "/") for w in want):
+        return None
+    return f"type {name!r}, not {want[0]}"
+
+
 def _stamp(header: object) -> float:
     st = header.stamp  # type: ignore[attr-defined]
     return float(st.sec) + 1e-9 * float(st.nanosec)
@@ -218,45 +246,84 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
     markers_t = math.nan
     notes: list[str] = []
 
+    skipped = {t: 0 for t in GT_TOPICS}  # messages that could not be decoded, per topic
+    why: dict[str, str] = {}  # the first reason, per topic
+    bad_channels: dict[tuple[str, int], str] = {}  # channels no decoder can be made for, and why
+
     def decode(schema: object, channel: object, message: object) -> object:
         key = (str(file), channel.id)  # type: ignore[attr-defined]
         fn = decoders.get(key)
         if fn is None:
-            fn = factory.decoder_for(channel.message_encoding, schema)  # type: ignore[attr-defined]
-            if fn is None:
-                raise BagError(f"{channel.topic}: cannot decode encoding {channel.message_encoding!r} "  # type: ignore[attr-defined]
-                               f"with schema {getattr(schema, 'encoding', None)!r} (need cdr + ros2msg)")
+            problem = bad_channels.get(key)
+            if problem is None:
+                try:
+                    # (the schema parser prints its own complaint to stderr before it raises)
+                    with contextlib.redirect_stderr(io.StringIO()):
+                        fn = factory.decoder_for(channel.message_encoding, schema)  # type: ignore[attr-defined]
+                except Exception as exc:  # noqa: BLE001 -- the schema text is the bag's: anything can be wrong
+                    problem = f"its schema cannot be parsed: {_one_line(exc)}"
+                else:
+                    if fn is None:
+                        problem = (f"cannot decode encoding {channel.message_encoding!r} "  # type: ignore[attr-defined]
+                                   f"with schema {getattr(schema, 'encoding', None)!r} (need cdr + ros2msg)")
+                    else:
+                        problem = _channel_problem(channel, schema)
+            if problem is not None:
+                bad_channels[key] = problem
+                raise _Undecodable(problem)
             decoders[key] = fn
-        return fn(message)  # type: ignore[operator]
+        try:
+            return fn(message)  # type: ignore[operator]
+        except Exception as exc:  # noqa: BLE001 -- garbled bytes fail in struct, codecs, indexing, ...
+            raise _Undecodable(f"bad message data: {_one_line(exc)}") from exc
 
     for file in files:
         for topic, schema, channel, message in reader.messages(file):
             counts[topic] += 1
             if topic == GT_MARKERS and markers is not None:
                 continue  # the static arena is in the first one; skip decoding the rest
-            msg = decode(schema, channel, message)
-            if topic == GT_POSES:
-                pose_t.append(_stamp(msg.header))  # type: ignore[attr-defined]
-                pose_rows.append(np.array([[p.position.x, p.position.y, _yaw(p.orientation)]
-                                           for p in msg.poses], dtype=float).reshape(-1, 3))  # type: ignore[attr-defined]
-            elif topic == GT_PUCKS:
-                puck_by_t[_stamp(msg.header)] = np.array(  # type: ignore[attr-defined]
-                    [[p.position.x, p.position.y, p.position.z] for p in msg.poses], dtype=float  # type: ignore[attr-defined]
-                ).reshape(-1, 3)
-            elif topic == GT_STATUS:
-                t = _stamp(msg.header)  # type: ignore[attr-defined]
-                kv = {v.key: v.value for v in msg.status[0].values} if msg.status else {}  # type: ignore[attr-defined]
-                if t == 0.0 and "sim_time" in kv:
-                    t = float(kv["sim_time"])
-                status_t.append(t)
-                status.append(kv)
-            elif topic == GT_MARKERS:
-                parsed = _parse_markers(msg.markers)  # type: ignore[attr-defined]
-                if "walls" in parsed:
-                    markers = parsed
-                    ms = msg.markers  # type: ignore[attr-defined]
-                    markers_t = _stamp(ms[0].header) if ms else math.nan
+            try:
+                msg = decode(schema, channel, message)
+                # Each branch computes everything before it stores anything: a message that fails half-way
+                # (a field missing, a wrong type) leaves no trace.
+                if topic == GT_POSES:
+                    t = _stamp(msg.header)  # type: ignore[attr-defined]
+                    row = np.array([[p.position.x, p.position.y, _yaw(p.orientation)]
+                                    for p in msg.poses], dtype=float).reshape(-1, 3)  # type: ignore[attr-defined]
+                    pose_t.append(t)
+                    pose_rows.append(row)
+                elif topic == GT_PUCKS:
+                    t = _stamp(msg.header)  # type: ignore[attr-defined]
+                    puck_by_t[t] = np.array(
+                        [[p.position.x, p.position.y, p.position.z] for p in msg.poses], dtype=float  # type: ignore[attr-defined]
+                    ).reshape(-1, 3)
+                elif topic == GT_STATUS:
+                    t = _stamp(msg.header)  # type: ignore[attr-defined]
+                    kv = {v.key: v.value for v in msg.status[0].values} if msg.status else {}  # type: ignore[attr-defined]
+                    if t == 0.0 and "sim_time" in kv:
+                        t = float(kv["sim_time"])
+                    status_t.append(t)
+                    status.append(kv)
+                elif topic == GT_MARKERS:
+                    parsed = _parse_markers(msg.markers)  # type: ignore[attr-defined]
+                    if "walls" in parsed:
+                        ms = msg.markers  # type: ignore[attr-defined]
+                        markers_t = _stamp(ms[0].header) if ms else math.nan
+                        markers = parsed
+            except _Undecodable as exc:
+                skipped[topic] += 1
+                why.setdefault(topic, str(exc))
+            except (AttributeError, TypeError, ValueError, IndexError, KeyError) as exc:  # decoded, not as expected
+                skipped[topic] += 1
+                why.setdefault(topic, f"not a {_EXPECTED[topic][0]}: {_one_line(exc)}")
 
+    for topic in GT_TOPICS:
+        if skipped[topic]:
+            notes.append(f"{topic}: skipped {skipped[topic]} of {counts[topic]} message(s) that could not be "
+                         f"decoded ({why[topic]})")
+    if not pose_t and skipped[GT_POSES]:
+        raise BagError(f"{path}: none of the {counts[GT_POSES]} {GT_POSES} message(s) could be decoded "
+                       f"({why[GT_POSES]})")
     if not pose_t:
         seen = ", ".join(f"{t} {c}" for t, c in counts.items())
         raise BagError(f"{path}: no {GT_POSES} messages (ground-truth counts: {seen})"
@@ -342,7 +409,8 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
         run = run.window(start, end)
     notes.extend(reader.errors)
     return BagGroundTruth(arena=arena, run=run, status_times=st_t, status=status, files=files, counts=counts,
-                          truncated=reader.truncated, notes=notes, time_origin=origin)
+                          truncated=reader.truncated, notes=notes, time_origin=origin,
+                          skipped={t: k for t, k in skipped.items() if k})
 
 
 __all__ = ["BagError", "BagGroundTruth", "GT_TOPICS", "mcap_files", "read_ground_truth"]

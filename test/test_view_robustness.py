@@ -1,0 +1,126 @@
+"""``nerd_herd view`` (and the pictures of ``demo``/``fleet``) on bad input: one line or a counted skip, no traceback.
+
+The bags are built here: good ground truth with :func:`test_viz_bag.write_bag`, bad messages with the
+plain ``mcap`` writer (the ros2msg schemas from the ``rosbags`` type store, CDR from its serializer).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mcap_ros2")
+pytest.importorskip("rosbags.typesys")
+
+from mcap.writer import Writer as McapWriter  # noqa: E402
+from test_viz_bag import TS, T, msgdef, truth, write_bag  # noqa: E402
+
+from nerd_herd_ros.viz.bagread import BagError, read_ground_truth  # noqa: E402
+
+POSES = "/ground_truth/poses"
+POSE_ARRAY = "geometry_msgs/msg/PoseArray"
+
+
+def _main(argv: list[str]) -> int:
+    from nerd_herd_ros.cli import main
+
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse's errors
+        return int(exc.code)
+
+
+def pose_array_cdr(k: int, frame_id: str = "arena") -> bytes:
+    """Frame ``k`` of :func:`test_viz_bag.truth` as the CDR of a PoseArray."""
+    t, poses, _pucks, _carrier = truth()
+    types = TS.types
+    sec = math.floor(t[k])
+    msg = types[POSE_ARRAY](
+        header=types["std_msgs/msg/Header"](
+            stamp=types["builtin_interfaces/msg/Time"](sec=int(sec), nanosec=int(round((t[k] - sec) * 1e9))),
+            frame_id=frame_id),
+        poses=[types["geometry_msgs/msg/Pose"](
+            position=types["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+            orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(th / 2), w=math.cos(th / 2)))
+            for x, y, th in poses[k]])
+    return bytes(TS.serialize_cdr(msg, POSE_ARRAY))
+
+
+def raw_bag(path: Path, payloads: list[bytes], *, type_name: str = POSE_ARRAY, schema: bytes | None = None,
+            topic: str = POSES) -> Path:
+    """One ``.mcap`` with ``payloads`` on ``topic`` as they are, under a ros2msg schema ``type_name``."""
+    with open(path, "wb") as fh:
+        w = McapWriter(fh)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(type_name, "ros2msg", msgdef(type_name).encode() if schema is None else schema)
+        cid = w.register_channel(topic, "cdr", sid)
+        for i, data in enumerate(payloads):
+            w.add_message(cid, log_time=i * 500_000_000, publish_time=i * 500_000_000, data=data)
+        w.finish()
+    return path
+
+
+# -- 1. messages that cannot be decoded ---------------------------------------------------------------------
+def _string_cdr(text: str) -> bytes:
+    return bytes(TS.serialize_cdr(TS.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String"))
+
+
+BAD_POSES = {
+    "truncated CDR": dict(payloads=[b"\x00\x01\x00\x00"] * 3),
+    "empty CDR": dict(payloads=[b""] * 3),
+    "std_msgs/String on the poses topic": dict(payloads=[_string_cdr("hi")] * 3, type_name="std_msgs/msg/String"),
+    "a package no one knows": dict(payloads=[b"\x00\x01\x00\x00\x01\x00\x00\x00"] * 3,
+                                   type_name="foo_msgs/msg/Thing", schema=b"int32 a\n"),
+    "a schema that does not parse": dict(payloads=[b"\x00\x01\x00\x00" + b"\x00" * 40] * 3,
+                                         schema=b"this is not ( a msg def\n@@@"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_POSES))
+def test_view_of_undecodable_poses_is_one_line_exit_1(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                     case: str) -> None:
+    """struct.error, AttributeError, InvalidResourceName tracebacks before."""
+    bag = raw_bag(tmp_path / "bad.mcap", **BAD_POSES[case])
+    with pytest.raises(BagError, match="none of the 3 /ground_truth/poses"):
+        read_ground_truth(bag)
+    code = _main(["view", str(bag), "-o", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    assert code == 1, captured.err
+    assert captured.err.count("\n") == 1 and POSES in captured.err and "Traceback" not in captured.err
+    assert captured.out == ""
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_one_garbled_message_among_many_is_skipped_counted_and_named(tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """One bad message aborted the picture with "'utf-8' codec can't decode byte 0xff", naming no topic."""
+    bad = 7
+    payloads = [pose_array_cdr(k) for k in range(T)]
+    payloads[bad] = pose_array_cdr(bad, frame_id="\u00e9" * 3).replace("\u00e9".encode() * 3, b"\xff" * 6)
+    bag = raw_bag(tmp_path / "onebad.mcap", payloads)
+    gt = read_ground_truth(bag)
+    t, poses, _pucks, _carrier = truth()
+    keep = [k for k in range(T) if k != bad]
+    assert gt.skipped == {POSES: 1} and gt.counts[POSES] == T
+    np.testing.assert_allclose(gt.run.times, t[keep])
+    np.testing.assert_allclose(gt.run.poses[:, :, :2], poses[keep, :, :2], atol=1e-12)
+    assert any(n.startswith(f"{POSES}: skipped 1 of {T} message(s)") for n in gt.notes)
+    assert _main(["view", str(bag), "-o", str(tmp_path / "out"), "--dpi", "40"]) == 0
+    captured = capsys.readouterr()
+    lines = [ln for ln in captured.err.splitlines() if POSES in ln]
+    assert len(lines) == 1 and "skipped 1 of 20" in lines[0] and "Traceback" not in captured.err
+    assert f"{T - 1} frames" in captured.out and (tmp_path / "out.png").is_file()
+
+
+def test_a_wrong_type_on_another_ground_truth_topic_is_skipped(tmp_path: Path) -> None:
+    """A String on /ground_truth/status does not stop the poses from being drawn."""
+    bag = write_bag(tmp_path / "run")
+    raw_bag(bag / "run_1.mcap", [_string_cdr("x")] * 2, type_name="std_msgs/msg/String", topic="/ground_truth/status")
+    (bag / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  relative_file_paths:\n"
+                                       "    - run_0.mcap\n    - run_1.mcap\n")
+    gt = read_ground_truth(bag)
+    assert gt.run.n_frames == T and gt.skipped == {"/ground_truth/status": 2}
+    assert any("/ground_truth/status: skipped 2" in n and "std_msgs/msg/String" in n for n in gt.notes)
