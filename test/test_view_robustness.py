@@ -124,3 +124,33 @@ def test_a_wrong_type_on_another_ground_truth_topic_is_skipped(tmp_path: Path) -
     gt = read_ground_truth(bag)
     assert gt.run.n_frames == T and gt.skipped == {"/ground_truth/status": 2}
     assert any("/ground_truth/status: skipped 2" in n and "std_msgs/msg/String" in n for n in gt.notes)
+
+
+# -- 2. the picture of a demo/fleet run with nothing to draw -------------------------------------------------
+def test_draw_picture_of_a_bag_without_poses_says_so_in_one_line(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """viz.bagread.BagError (not the writer's BagError that cli.main catches) escaped as a traceback."""
+    from nerd_herd_ros.commands.fleet import draw_picture
+
+    bag = write_bag(tmp_path / "short", frames=range(0))  # a run shorter than the first pose (0.5 s)
+    picture = tmp_path / "run.png"
+    assert draw_picture(str(bag), str(picture)) is False
+    err = capsys.readouterr().err
+    assert err.startswith("picture: not drawn:") and err.count("\n") == 1 and POSES in err
+    assert not picture.exists() and bag.is_dir()
+    assert draw_picture(str(write_bag(tmp_path / "long")), str(picture)) is True and picture.is_file()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_demo_shorter_than_the_first_pose_keeps_its_bag_and_exits_0(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    pytest.importorskip("rclpy")
+    out = tmp_path / "demo"
+    proc = subprocess.run([sys.executable, "-m", "nerd_herd_ros.cli", "demo", "--duration", "0.4", "--robots", "2",
+                           "--quiet", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr and "picture: not drawn:" in proc.stderr
+    assert (out / "bag" / "metadata.yaml").is_file() and not (out / "run.png").exists()

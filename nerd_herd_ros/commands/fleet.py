@@ -50,11 +50,22 @@ def run(args: argparse.Namespace) -> int:
     return exit_code(result)
 
 
-def draw_picture(bag: str, picture: str) -> None:
-    """Render the recorded run ``bag`` to the PNG ``picture`` (fleet.picture)."""
-    from nerd_herd_ros.viz.bagread import read_ground_truth
+def draw_picture(bag: str, picture: str) -> bool:
+    """Render the recorded run ``bag`` to the PNG ``picture`` (fleet.picture); False if it could not be drawn.
+
+    A bag without ground truth to draw (a run shorter than the first pose message, every pose undecodable)
+    is no failure of the run: the picture is skipped with one line on stderr saying why, and the bag kept.
+    """
+    import sys
+
+    from nerd_herd_ros.viz.bagread import BagError, read_ground_truth
     from nerd_herd_ros.viz.rtv import render_still
 
-    gt = read_ground_truth(bag)
+    try:
+        gt = read_ground_truth(bag)
+    except (BagError, ValueError) as exc:
+        print(f"picture: not drawn: {exc}", file=sys.stderr)
+        return False
     render_still(gt.arena, gt.run, picture)
     print(f"picture: {picture} (Real Time Viewer style; `nerd_herd view {bag} --gif` animates it)")
+    return True
