@@ -154,3 +154,39 @@ def test_a_demo_shorter_than_the_first_pose_keeps_its_bag_and_exits_0(tmp_path: 
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr and "picture: not drawn:" in proc.stderr
     assert (out / "bag" / "metadata.yaml").is_file() and not (out / "run.png").exists()
+
+
+# -- 3. a named pipe called *.mcap -------------------------------------------------------------------------
+def _view_subprocess(argv: list[str], timeout: float = 30) -> tuple[int, str]:
+    """``nerd_herd view ...`` in a process of its own: a test of a hang must not hang the tests."""
+    import subprocess
+    import sys
+
+    try:
+        proc = subprocess.run([sys.executable, "-m", "nerd_herd_ros.cli", "view", *argv], capture_output=True,
+                              text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"nerd_herd view {' '.join(argv)} still running after {timeout:g} s")
+    return proc.returncode, proc.stderr
+
+
+@pytest.mark.parametrize("beside", [False, True], ids=["fifo alone", "fifo beside a good file"])
+def test_view_does_not_hang_on_a_fifo_named_mcap(tmp_path: Path, beside: bool) -> None:
+    """viz.bagread.mcap_files globbed *.mcap without is_file(): open() blocked for a writer that never came."""
+    import os
+
+    if beside:
+        bag = write_bag(tmp_path / "bag")
+        (bag / "metadata.yaml").unlink()
+    else:
+        bag = tmp_path / "bag"
+        bag.mkdir()
+    os.mkfifo(bag / "zz.mcap")
+    code, err = _view_subprocess([str(bag), "-o", str(tmp_path / "out"), "--dpi", "40"])
+    assert "Traceback" not in err
+    if beside:
+        assert code == 0, err
+    else:
+        assert code == 1 and err.count("\n") == 1 and "zz.mcap is a named pipe" in err
+    code, err = _view_subprocess([str(bag / "zz.mcap"), "-o", str(tmp_path / "out2")])
+    assert code == 1 and err.count("\n") == 1 and "a named pipe, not a bag" in err

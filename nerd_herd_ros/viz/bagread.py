@@ -74,6 +74,8 @@ def mcap_files(path: str | Path) -> list[Path]:
     if path.is_file():
         return [path]
     if not path.is_dir():
+        if path.exists():  # a named pipe would block the reader until a writer appears, a device never end
+            raise BagError(f"{path}: {_kind(path)}, not a bag (directory or .mcap file)")
         raise BagError(f"{path}: no such bag (directory or .mcap file)")
     files: list[Path] = []
     meta = path / "metadata.yaml"
@@ -86,10 +88,22 @@ def mcap_files(path: str | Path) -> list[Path]:
         except Exception:  # a half-written metadata.yaml: fall back to the directory listing
             files = []
     if not files:
-        files = sorted(path.glob("*.mcap"))
+        found = sorted(path.glob("*.mcap"))
+        files = [f for f in found if f.is_file()]  # not a named pipe called x.mcap (it would hang the read)
+        if not files and found:
+            raise BagError(f"{path}: no .mcap file in the bag directory ({found[0].name} is {_kind(found[0])})")
     if not files:
         raise BagError(f"{path}: no .mcap file in the bag directory")
     return files
+
+
+def _kind(path: Path) -> str:
+    from nerd_herd_ros.files import file_kind
+
+    try:
+        return file_kind(path.stat().st_mode)
+    except OSError:  # a dangling symlink
+        return "not a regular file"
 
 
 @dataclass
