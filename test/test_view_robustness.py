@@ -190,3 +190,46 @@ def test_view_does_not_hang_on_a_fifo_named_mcap(tmp_path: Path, beside: bool) -
         assert code == 1 and err.count("\n") == 1 and "zz.mcap is a named pipe" in err
     code, err = _view_subprocess([str(bag / "zz.mcap"), "-o", str(tmp_path / "out2")])
     assert code == 1 and err.count("\n") == 1 and "a named pipe, not a bag" in err
+
+
+# -- 4. sizes too small to draw ----------------------------------------------------------------------------
+TOO_SMALL = [
+    (["--dpi", "0.001"], "--dpi"),  # ZeroDivisionError
+    (["--dpi", "0.5"], "--dpi"),  # a 3x3 px PNG, "wrote" as if all was well
+    (["--dpi", "1"], "--dpi"),  # FreeType: invalid ppem
+    (["--dpi", "5"], "--dpi"),
+    (["--width", "0.1"], "--width"),  # matplotlib: width and height must be non-negative
+    (["--gif", "--fps", "0.001"], "--fps"),  # Pillow: a GIF frame delay above 655.35 s, OverflowError
+]
+
+
+@pytest.mark.parametrize(("extra", "flag"), TOO_SMALL, ids=[" ".join(e) for e, _ in TOO_SMALL])
+def test_view_refuses_sizes_too_small_to_draw(tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
+                                              flag: str) -> None:
+    bag = write_bag(tmp_path / "run")
+    code = _main(["view", str(bag), "-o", str(tmp_path / "out"), "--max-frames", "2", *extra])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"argument {flag}: expected a number >=" in err and "Traceback" not in err
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_the_smallest_sizes_allowed_draw_and_help_names_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                                             ) -> None:
+    from PIL import Image
+
+    from nerd_herd_ros.commands.view import MIN_DPI, MIN_FPS, MIN_WIDTH
+
+    bag = write_bag(tmp_path / "run")
+    out = tmp_path / "out"
+    assert _main(["view", str(bag), "-o", str(out), "--gif", "--max-frames", "2", "--dpi", f"{MIN_DPI:g}",
+                  "--width", f"{MIN_WIDTH:g}", "--fps", f"{MIN_FPS:g}"]) == 0
+    with Image.open(f"{out}.png") as im:
+        assert im.size[0] == round(MIN_DPI * MIN_WIDTH)
+    with Image.open(f"{out}.gif") as im:
+        assert im.n_frames == 2
+    capsys.readouterr()
+    assert _main(["view", "--help"]) == 0
+    helptext = " ".join(capsys.readouterr().out.split())
+    for what in (f"at least {MIN_DPI:g}", f"at least {MIN_WIDTH:g}", f"at least {MIN_FPS:g}"):
+        assert what in helptext

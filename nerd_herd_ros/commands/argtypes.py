@@ -42,3 +42,16 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected at least 1, got {text!r}")
     return value
+
+
+def float_at_least(minimum: float):  # -> Callable[[str], float], for type=
+    """A ``type=`` function for a finite number of at least ``minimum`` (a size below which drawing fails)."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected a number >= {minimum:g}, got {text!r}")
+        return value
+
+    parse.__name__ = f"float_at_least_{minimum:g}"
+    return parse

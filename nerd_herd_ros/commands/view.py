@@ -6,7 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from nerd_herd_ros.commands.argtypes import finite_float, positive_float, positive_int
+from nerd_herd_ros.commands.argtypes import finite_float, float_at_least, positive_float, positive_int
+
+#: The smallest sizes that draw: below MIN_DPI the 4 pt labels are under one pixel (FreeType refuses them),
+#: below MIN_WIDTH the fixed margins leave the arena no room (matplotlib's ValueError), below MIN_FPS a GIF
+#: frame would show longer than the format's 655.35 s (Pillow's OverflowError).
+MIN_DPI, MIN_WIDTH, MIN_FPS = 30.0, 2.0, 0.1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,13 +27,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output path without extension (default: BAG_rtv beside the bag)")
     p.add_argument("--gif", action="store_true", help="also write OUT.gif, an animation of the run")
     p.add_argument("--mp4", action="store_true", help="also write OUT.mp4 (skipped when ffmpeg is missing)")
-    p.add_argument("--fps", type=positive_float, default=10.0, help="animation frames per second (default 10)")
+    p.add_argument("--fps", type=float_at_least(MIN_FPS), default=10.0,
+                   help=f"animation frames per second, at least {MIN_FPS:g} (default 10)")
     p.add_argument("--max-frames", type=positive_int, default=120,
                    help="at most this many animation frames, evenly spread over the run (default 120)")
     p.add_argument("--start", type=finite_float, default=None, metavar="S", help="first second of the run to draw")
     p.add_argument("--end", type=finite_float, default=None, metavar="S", help="last second of the run to draw")
-    p.add_argument("--dpi", type=positive_float, default=120.0, help="PNG resolution (default 120; animations use 2/3)")
-    p.add_argument("--width", type=positive_float, default=6.0, help="figure width in inches (default 6)")
+    p.add_argument("--dpi", type=float_at_least(MIN_DPI), default=120.0,
+                   help=f"PNG resolution, at least {MIN_DPI:g} (default 120; animations use 2/3, at least 40)")
+    p.add_argument("--width", type=float_at_least(MIN_WIDTH), default=6.0,
+                   help=f"figure width in inches, at least {MIN_WIDTH:g} (default 6)")
     p.add_argument("--trail-color", choices=("grey", "robot"), default="grey",
                    help="time trails in grey (as the thesis) or one colour per robot")
     p.add_argument("--trail", type=positive_float, default=None, metavar="S",
