@@ -233,3 +233,72 @@ def test_the_smallest_sizes_allowed_draw_and_help_names_them(tmp_path: Path, cap
     helptext = " ".join(capsys.readouterr().out.split())
     for what in (f"at least {MIN_DPI:g}", f"at least {MIN_WIDTH:g}", f"at least {MIN_FPS:g}"):
         assert what in helptext
+
+
+# -- 5. an interrupted write leaves the earlier file whole ----------------------------------------------------
+def _interrupt_while_grabbing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C at the second frame: matplotlib's saving() still calls finish(), which writes what it has."""
+    from matplotlib.animation import PillowWriter
+
+    grab = PillowWriter.grab_frame
+    calls = []
+
+    def interrupted(self, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return grab(self, **kw)
+
+    monkeypatch.setattr(PillowWriter, "grab_frame", interrupted)
+
+
+def _interrupt_while_saving(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C inside Pillow's save: the file is opened (emptied) and never written."""
+    from PIL import Image
+
+    def interrupted(self, fp, *a, **kw):
+        if str(fp).endswith(".gif"):
+            open(fp, "wb").close()
+            raise KeyboardInterrupt
+        return save(self, fp, *a, **kw)
+
+    save = Image.Image.save
+    monkeypatch.setattr(Image.Image, "save", interrupted)
+
+
+@pytest.mark.parametrize("interrupt", [_interrupt_while_grabbing, _interrupt_while_saving],
+                         ids=["while grabbing frames", "while saving"])
+def test_an_interrupted_gif_leaves_the_earlier_one_and_no_temporary_file(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch,
+                                                                        capsys: pytest.CaptureFixture[str],
+                                                                        interrupt) -> None:
+    bag = write_bag(tmp_path / "run")
+    figs = tmp_path / "figs"
+    argv = ["view", str(bag), "-o", str(figs / "rtv"), "--gif", "--max-frames", "4", "--dpi", "40"]
+    assert _main(argv) == 0
+    before = {p.name: p.read_bytes() for p in figs.iterdir()}
+    assert set(before) == {"rtv.png", "rtv.gif"} and all(before.values())
+    interrupt(monkeypatch)
+    assert _main(argv) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in figs.iterdir()} == before
+
+
+def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from nerd_herd_ros.commands.fleet import draw_picture
+
+    bag = write_bag(tmp_path / "run")
+    mask = os.umask(0o027)
+    try:
+        assert _main(["view", str(bag), "-o", str(tmp_path / "figs" / "rtv"), "--gif", "--max-frames", "2",
+                      "--dpi", "40"]) == 0
+        assert draw_picture(str(bag), str(tmp_path / "figs" / "run.png"))
+    finally:
+        os.umask(mask)
+    names = sorted(p.name for p in (tmp_path / "figs").iterdir())
+    assert names == ["rtv.gif", "rtv.png", "run.png"]
+    for name in names:
+        assert stat.S_IMODE((tmp_path / "figs" / name).stat().st_mode) == 0o640

@@ -58,6 +58,7 @@ def draw_picture(bag: str, picture: str) -> bool:
     """
     import sys
 
+    from nerd_herd_ros.viz.animate import replacing
     from nerd_herd_ros.viz.bagread import BagError, read_ground_truth
     from nerd_herd_ros.viz.rtv import render_still
 
@@ -66,6 +67,7 @@ def draw_picture(bag: str, picture: str) -> bool:
     except (BagError, ValueError) as exc:
         print(f"picture: not drawn: {exc}", file=sys.stderr)
         return False
-    render_still(gt.arena, gt.run, picture)
+    with replacing(picture) as tmp:  # an earlier picture stays whole if this one is cut short
+        render_still(gt.arena, gt.run, tmp).close()
     print(f"picture: {picture} (Real Time Viewer style; `nerd_herd view {bag} --gif` animates it)")
     return True

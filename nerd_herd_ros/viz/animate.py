@@ -2,10 +2,54 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nerd_herd_ros.viz.rtv import ArenaGeometry, RunData, ffmpeg_available, render_animation, render_still
+
+
+@contextlib.contextmanager
+def replacing(path: str | Path) -> Iterator[Path]:
+    """A new temporary file beside ``path`` to write instead, renamed to ``path`` when the block ends normally.
+
+    When it does not (Ctrl-C half-way through an animation, a full disk), the temporary file is removed and
+    an earlier ``path`` is left as it was: matplotlib's movie writers save what they have on the way out,
+    so writing ``path`` itself left a cut-short or empty file in place of a good one.  The temporary name
+    keeps the suffix (matplotlib and Pillow choose the format by it); the file gets the usual
+    ``0o666 & ~umask`` permissions.  An ``OSError`` names ``path``, not the temporary file.
+    """
+    path = Path(path)
+    try:
+        fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    except OSError as exc:
+        raise _naming(exc, path) from None
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        try:
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise _naming(exc, path) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def _naming(exc: OSError, path: Path) -> OSError:
+    return type(exc)(exc.errno, exc.strerror, str(path)) if exc.errno is not None else exc
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 @dataclass
@@ -28,25 +72,30 @@ def render_run(arena: ArenaGeometry, run: RunData, prefix: str | Path, *, gif: b
 
     The MP4 is skipped (noted in ``skipped``) when ffmpeg is missing.  ``kw`` goes
     to :class:`~nerd_herd_ros.viz.rtv.RTVFigure` (``width_in``, ``trail_color``, ``title``, ``trails``).
-    Animations default to two thirds of the still's resolution.
+    Animations default to two thirds of the still's resolution.  Each file is written beside its
+    final name and renamed into place when complete (:func:`replacing`).
     """
     prefix = Path(prefix)
     prefix.parent.mkdir(parents=True, exist_ok=True)
     png = Path(f"{prefix}.png")
-    fig = render_still(arena, run, png, dpi=dpi, **kw)
-    out = Rendered(png=png, png_size=fig.pixel_size)
-    fig.close()
+    with replacing(png) as tmp:
+        fig = render_still(arena, run, tmp, dpi=dpi, **kw)
+        size = fig.pixel_size
+        fig.close()
+    out = Rendered(png=png, png_size=size)
     adpi = anim_dpi if anim_dpi is not None else max(40.0, dpi * 2 / 3)
     if gif:
-        out.gif = Path(f"{prefix}.gif")
-        out.gif_frames = render_animation(arena, run, out.gif, fps=fps, max_frames=max_frames, dpi=adpi, **kw)
+        with replacing(f"{prefix}.gif") as tmp:
+            frames = render_animation(arena, run, tmp, fps=fps, max_frames=max_frames, dpi=adpi, **kw)
+        out.gif, out.gif_frames = Path(f"{prefix}.gif"), frames
     if mp4:
         if ffmpeg_available():
-            out.mp4 = Path(f"{prefix}.mp4")
-            out.mp4_frames = render_animation(arena, run, out.mp4, fps=fps, max_frames=max_frames, dpi=adpi, **kw)
+            with replacing(f"{prefix}.mp4") as tmp:
+                frames = render_animation(arena, run, tmp, fps=fps, max_frames=max_frames, dpi=adpi, **kw)
+            out.mp4, out.mp4_frames = Path(f"{prefix}.mp4"), frames
         else:
             out.skipped.append("mp4: ffmpeg is not installed")
     return out
 
 
-__all__ = ["Rendered", "render_run"]
+__all__ = ["Rendered", "render_run", "replacing"]
