@@ -302,3 +302,33 @@ def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
     assert names == ["rtv.gif", "rtv.png", "run.png"]
     for name in names:
         assert stat.S_IMODE((tmp_path / "figs" / name).stat().st_mode) == 0o640
+
+
+# -- 6. the robot markers' offset, measured at a stamp that has poses ----------------------------------------
+@pytest.mark.parametrize("markers_first", [False, True], ids=["poses first", "markers first"])
+def test_robot_offset_from_later_markers_when_the_first_has_no_poses(tmp_path: Path, markers_first: bool) -> None:
+    """sim_node's first MarkerArray is at stamp 0, its first poses at 0.5 s: "robot rectangle centred on the
+    pose point (no poses at the markers' stamp)" was noted for every demo bag, the offset left at 0."""
+    from mcap_ros2.writer import Writer as Ros2Writer
+    from test_viz_bag import FORK, _quat, _stamp, markers_msg
+
+    t, poses, pucks, _carrier = truth()
+    path = tmp_path / "sim.mcap"
+    with open(path, "wb") as fh:
+        w = Ros2Writer(fh)
+        s_pa = w.register_msgdef(POSE_ARRAY, msgdef(POSE_ARRAY))
+        s_ma = w.register_msgdef("visualization_msgs/msg/MarkerArray", msgdef("visualization_msgs/msg/MarkerArray"))
+        w.write_message("/ground_truth/markers", s_ma, markers_msg(0.0, poses[0], pucks[0]), log_time=0)
+        for k in range(1, T):
+            ns = int(round(t[k] * 1e9))
+            pose = {"header": {"stamp": _stamp(t[k]), "frame_id": "arena"},
+                    "poses": [{"position": {"x": x, "y": y, "z": 0.0}, "orientation": _quat(th)}
+                              for x, y, th in poses[k]]}
+            writes = [(POSES, s_pa, pose), ("/ground_truth/markers", s_ma, markers_msg(t[k], poses[k], pucks[k]))]
+            for topic, sid, msg in writes[::-1] if markers_first else writes:
+                w.write_message(topic, sid, msg, log_time=ns)
+        w.finish()
+    gt = read_ground_truth(path)
+    assert gt.notes == []
+    assert gt.run.center_offset == pytest.approx(FORK / 2)
+    assert gt.run.n_frames == T - 1 and gt.arena.home is not None

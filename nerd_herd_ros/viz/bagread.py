@@ -162,6 +162,9 @@ class _Reader:
             self.errors.append(f"{file.name}: no footer (recorder did not finish the file)")
 
 
+#: How many MarkerArrays with robots to decode at most, looking for one whose stamp has poses.
+_ROBOT_MARKS = 8
+
 #: The message type each ground-truth topic must have.
 _EXPECTED = {GT_POSES: ("geometry_msgs/msg/PoseArray",), GT_PUCKS: ("geometry_msgs/msg/PoseArray",),
              GT_MARKERS: ("visualization_msgs/msg/MarkerArray",), GT_STATUS: ("diagnostic_msgs/msg/DiagnosticArray",)}
@@ -227,6 +230,7 @@ def _parse_markers(markers: Iterable[object]) -> dict[str, object]:
             out["edges"].append(_box(m))  # type: ignore[union-attr]
         elif ns == "robots":
             p, q = m.pose.position, m.pose.orientation  # type: ignore[attr-defined]
+            out.setdefault("robots_t", _stamp(m.header))  # type: ignore[attr-defined]
             out["robots"][int(m.id)] = (p.x, p.y, _yaw(q), m.scale.x, m.scale.y)  # type: ignore[index,attr-defined]
         elif ns == "robot_ids":
             out["labels"][int(m.id)] = m.text  # type: ignore[index,attr-defined]
@@ -257,7 +261,11 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
     status_t: list[float] = []
     status: list[dict[str, str]] = []
     markers: dict[str, object] | None = None
-    markers_t = math.nan
+    # Robot markers measure the CUBE's offset from the pose point against the poses of the same stamp; the
+    # first MarkerArray (stamp 0 in sim_node's bags) may come before any pose, so a few more are decoded.
+    robot_marks: list[tuple[float, dict]] = []  # (stamp, robots) of up to _ROBOT_MARKS MarkerArrays
+    pose_stamps: set[float] = set()
+    matched = False  # one of robot_marks has poses at its stamp
     notes: list[str] = []
 
     skipped = {t: 0 for t in GT_TOPICS}  # messages that could not be decoded, per topic
@@ -294,7 +302,7 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
     for file in files:
         for topic, schema, channel, message in reader.messages(file):
             counts[topic] += 1
-            if topic == GT_MARKERS and markers is not None:
+            if topic == GT_MARKERS and markers is not None and (matched or len(robot_marks) >= _ROBOT_MARKS):
                 continue  # the static arena is in the first one; skip decoding the rest
             try:
                 msg = decode(schema, channel, message)
@@ -306,6 +314,8 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
                                     for p in msg.poses], dtype=float).reshape(-1, 3)  # type: ignore[attr-defined]
                     pose_t.append(t)
                     pose_rows.append(row)
+                    pose_stamps.add(t)
+                    matched = matched or any(mt == t for mt, _ in robot_marks)
                 elif topic == GT_PUCKS:
                     t = _stamp(msg.header)  # type: ignore[attr-defined]
                     puck_by_t[t] = np.array(
@@ -320,10 +330,11 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
                     status.append(kv)
                 elif topic == GT_MARKERS:
                     parsed = _parse_markers(msg.markers)  # type: ignore[attr-defined]
-                    if "walls" in parsed:
-                        ms = msg.markers  # type: ignore[attr-defined]
-                        markers_t = _stamp(ms[0].header) if ms else math.nan
+                    if "walls" in parsed and markers is None:
                         markers = parsed
+                    if parsed["robots"] and len(robot_marks) < _ROBOT_MARKS:
+                        robot_marks.append((float(parsed["robots_t"]), parsed["robots"]))  # type: ignore[arg-type]
+                        matched = matched or robot_marks[-1][0] in pose_stamps
             except _Undecodable as exc:
                 skipped[topic] += 1
                 why.setdefault(topic, str(exc))
@@ -389,13 +400,17 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
     if robots:
         rid = min(robots)  # type: ignore[type-var]
         length, width = float(robots[rid][3]), float(robots[rid][4])  # type: ignore[index]
-        # The CUBE's centre sits ahead of the pose point (the fork): measure it against the poses at that stamp.
-        k = int(np.argmin(np.abs(times_abs - markers_t))) if np.isfinite(markers_t) else -1
-        if k >= 0 and abs(times_abs[k] - markers_t) < 1e-6:
-            offs = [(mx - poses[k, i, 0]) * math.cos(poses[k, i, 2]) + (my - poses[k, i, 1]) * math.sin(poses[k, i, 2])
-                    for i, (mx, my, _yw, _sx, _sy) in robots.items() if i < n and np.isfinite(poses[k, i]).all()]  # type: ignore[union-attr]
-            if offs:
-                offset = float(np.median(offs))
+        # The CUBE's centre sits ahead of the pose point (the fork): measure it against the poses at the stamp
+        # of the first robot markers that have poses at theirs.
+        for markers_t, marks in robot_marks:
+            k = int(np.argmin(np.abs(times_abs - markers_t)))
+            if abs(times_abs[k] - markers_t) < 1e-6:
+                offs = [(mx - poses[k, i, 0]) * math.cos(poses[k, i, 2])
+                        + (my - poses[k, i, 1]) * math.sin(poses[k, i, 2])
+                        for i, (mx, my, _yw, _sx, _sy) in marks.items() if i < n and np.isfinite(poses[k, i]).all()]
+                if offs:
+                    offset = float(np.median(offs))
+                break
         else:
             notes.append("robot rectangle centred on the pose point (no poses at the markers' stamp)")
     else:
