@@ -332,3 +332,25 @@ def test_robot_offset_from_later_markers_when_the_first_has_no_poses(tmp_path: P
     assert gt.notes == []
     assert gt.run.center_offset == pytest.approx(FORK / 2)
     assert gt.run.n_frames == T - 1 and gt.arena.home is not None
+
+
+# -- poses with no finite position and no arena markers ------------------------------------------------------
+@pytest.mark.parametrize("position", [(float("nan"), float("nan")), None], ids=["NaN positions", "empty PoseArrays"])
+def test_poses_with_nothing_finite_to_draw_around_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                              position: tuple[float, float] | None) -> None:
+    """numpy's "zero-size array to reduction operation minimum which has no identity" before."""
+    types = TS.types
+    payloads = []
+    for k in range(3):
+        poses = [] if position is None else [types["geometry_msgs/msg/Pose"](
+            position=types["geometry_msgs/msg/Point"](x=position[0], y=position[1], z=0.0),
+            orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))] * 2
+        msg = types[POSE_ARRAY](header=types["std_msgs/msg/Header"](
+            stamp=types["builtin_interfaces/msg/Time"](sec=k, nanosec=0), frame_id="arena"), poses=poses)
+        payloads.append(bytes(TS.serialize_cdr(msg, POSE_ARRAY)))
+    bag = raw_bag(tmp_path / "nothing.mcap", payloads)
+    with pytest.raises(BagError, match="no finite robot position"):
+        read_ground_truth(bag)
+    assert _main(["view", str(bag), "-o", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no finite robot position in the 3 /ground_truth/poses" in err

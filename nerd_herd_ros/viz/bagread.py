@@ -388,7 +388,10 @@ def read_ground_truth(path: str | Path, *, start: float | None = None, end: floa
                               obstacles=np.array(markers["obstacles"]).reshape(-1, 4),
                               edges=np.array(markers["edges"]).reshape(-1, 4))
     else:
-        fin = poses[np.isfinite(poses[:, :, 0])]
+        fin = poses[np.isfinite(poses[:, :, :2]).all(axis=2)]
+        if not len(fin):
+            raise BagError(f"{path}: no {GT_MARKERS} with walls and no finite robot position in the "
+                           f"{len(times_abs)} {GT_POSES} message(s): nothing to draw the arena around")
         lo = fin[:, :2].min(axis=0) - 0.5
         hi = fin[:, :2].max(axis=0) + 0.5
         arena = ArenaGeometry(width=float(hi[0] - lo[0]), height=float(hi[1] - lo[1]), origin=(lo[0], lo[1]))
