@@ -354,3 +354,19 @@ def test_poses_with_nothing_finite_to_draw_around_is_one_line(tmp_path: Path, ca
     assert _main(["view", str(bag), "-o", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no finite robot position in the 3 /ground_truth/poses" in err
+
+
+def test_a_picture_written_through_a_symlink_replaces_its_target(tmp_path: Path) -> None:
+    """The temporary-file-and-rename replaced a symlinked output with a regular file, leaving the target stale."""
+    from nerd_herd_ros.viz.animate import replacing
+
+    target = tmp_path / "pictures" / "run.png"
+    target.parent.mkdir()
+    target.write_bytes(b"old")
+    link = tmp_path / "run.png"
+    link.symlink_to(target)
+    with replacing(link) as tmp:
+        assert tmp.parent == target.parent
+        tmp.write_bytes(b"new")
+    assert link.is_symlink() and target.read_bytes() == b"new"
+    assert sorted(p.name for p in target.parent.iterdir()) == ["run.png"]  # no temporary file left

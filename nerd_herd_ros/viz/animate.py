@@ -20,13 +20,15 @@ def replacing(path: str | Path) -> Iterator[Path]:
     an earlier ``path`` is left as it was: matplotlib's movie writers save what they have on the way out,
     so writing ``path`` itself left a cut-short or empty file in place of a good one.  The temporary name
     keeps the suffix (matplotlib and Pillow choose the format by it); the file gets the usual
-    ``0o666 & ~umask`` permissions.  An ``OSError`` names ``path``, not the temporary file.
+    ``0o666 & ~umask`` permissions.  An ``OSError`` names ``path``, not the temporary file.  A ``path``
+    that is a symbolic link has its target replaced (as a saved learner table does), not the link.
     """
-    path = Path(path)
+    named = Path(path)
+    path = Path(os.path.realpath(named))
     try:
         fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     except OSError as exc:
-        raise _naming(exc, path) from None
+        raise _naming(exc, named) from None
     os.close(fd)
     tmp = Path(name)
     try:
@@ -35,7 +37,7 @@ def replacing(path: str | Path) -> Iterator[Path]:
             os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, path)
         except OSError as exc:
-            raise _naming(exc, path) from None
+            raise _naming(exc, named) from None
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
