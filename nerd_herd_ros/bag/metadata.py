@@ -81,10 +81,24 @@ def dump_qos(profiles: list[dict[str, Any]]) -> str:
 
 
 def load_qos(text: str | list | None) -> list[dict[str, Any]]:
-    """Parse channel metadata / metadata.yaml ``offered_qos_profiles`` (v9 list, or a pre-v9 string)."""
+    """Parse channel metadata / metadata.yaml ``offered_qos_profiles`` (v9 list, or a pre-v9 string).
+
+    A string that is not valid YAML (a bag of another tool, a flipped bit) raises ``ValueError`` with a
+    one-line reason; a document of the wrong shape gives ``[]`` (QoS unknown).
+    """
     if text is None or text == "":
         return []
-    data = yaml.safe_load(text) if isinstance(text, str) else text
+    if isinstance(text, str):
+        from nerd_herd_ros.params import yaml_error_text
+
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"offered_qos_profiles: {yaml_error_text(exc)}") from exc
+        except RecursionError as exc:
+            raise ValueError("offered_qos_profiles: not valid YAML (nested too deeply)") from exc
+    else:
+        data = text
     if not isinstance(data, list):
         return []
     out = []

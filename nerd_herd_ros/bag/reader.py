@@ -10,6 +10,8 @@ the complete messages of a chunk cut off in the middle.
 
 from __future__ import annotations
 
+import functools
+import logging
 import os
 import struct
 import zlib
@@ -21,6 +23,8 @@ import yaml
 
 from nerd_herd_ros.bag import writer as w
 from nerd_herd_ros.bag.metadata import BagMetadata, load_qos
+
+_log = logging.getLogger(__name__)
 
 
 class BagReadError(RuntimeError):
@@ -36,10 +40,34 @@ class ChannelInfo:
     schema_encoding: str
     schema: str
     metadata: dict[str, str]
+    _qos_warned: bool = field(default=False, init=False, repr=False, compare=False)
+
+    @functools.cached_property
+    def _qos(self) -> tuple[list[dict], str | None]:
+        try:
+            return load_qos(self.metadata.get("offered_qos_profiles", "")), None
+        except ValueError as exc:
+            return [], str(exc)
+
+    @property
+    def qos_error(self) -> str | None:
+        """Why the channel's ``offered_qos_profiles`` metadata is unreadable (None: readable or absent)."""
+        return self._qos[1]
+
+    @property
+    def qos_note(self) -> str | None:
+        """One line for a note or a warning when the offered QoS is unreadable (treated as unknown)."""
+        err = self.qos_error
+        return None if err is None else f"{self.topic}: offered QoS unreadable, treated as unknown ({err})"
 
     @property
     def offered_qos_profiles(self) -> list[dict]:
-        return load_qos(self.metadata.get("offered_qos_profiles", ""))
+        """The offered QoS profiles; ``[]`` (unknown) when the metadata is unreadable, logged once per channel."""
+        profiles, err = self._qos
+        if err is not None and not self._qos_warned:
+            self._qos_warned = True
+            _log.warning("%s", self.qos_note)
+        return profiles
 
     @property
     def type_hash(self) -> str:
@@ -142,6 +170,8 @@ class ScanResult:
     chunks: int = 0
     footer: bool = False
     rosbag2_metadata: str | None = None
+    #: one line each about what was read with a default (a channel's unreadable QoS), filled by :func:`recover`
+    notes: list[str] = field(default_factory=list)
 
 
 def _read_str(b: bytes | memoryview, o: int) -> tuple[str, int]:
@@ -364,8 +394,9 @@ def summarize(path: str | os.PathLike[str]) -> BagSummary:
         for cid, ch in chans.items():
             t = topics.get(ch.topic)
             if t is None:
-                t = topics[ch.topic] = TopicSummary(ch.topic, ch.type, 0, ch.message_encoding,
-                                                    ch.offered_qos_profiles)
+                t = topics[ch.topic] = TopicSummary(ch.topic, ch.type, 0, ch.message_encoding, ch._qos[0])
+                if ch.qos_note:
+                    notes.append(ch.qos_note)
             t.message_count += per.get(cid, 0)
     size = sum(f.stat().st_size for f in files)
     distro = meta.ros_distro if meta else ""
@@ -485,13 +516,20 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
 
     Keeps topics, types, schemas, QoS metadata and both timestamps of every
     message; the result has a summary, the rosbag2 metadata record and
-    metadata.yaml.
+    metadata.yaml.  A channel whose QoS metadata is unreadable is written
+    with unknown QoS and named in the returned ``notes``.
     """
     files, meta = bag_files(src)
     custom = dict(meta.custom_data) if meta else {}
     custom["recovered_from"] = str(Path(src))
     bag = w.BagWriter(dst, chunk_size=4 << 20, chunk_interval=3600.0, custom_data=custom)
     total = ScanResult()
+
+    def qos(ch: ChannelInfo) -> list[dict]:  # an unreadable QoS is written as unknown, noted once per topic
+        if ch.qos_note and ch.qos_note not in total.notes:
+            total.notes.append(ch.qos_note)
+        return ch._qos[0]
+
     try:
         for f in files:
             res = ScanResult()
@@ -502,13 +540,13 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
                 if cid is None:
                     cid = ids[ch.id] = bag.add_topic(
                         ch.topic, ch.type, ch.schema, encoding=ch.schema_encoding or "ros2msg",
-                        offered_qos_profiles=ch.offered_qos_profiles, type_hash=ch.type_hash,
+                        offered_qos_profiles=qos(ch), type_hash=ch.type_hash,
                         serialization_format=ch.message_encoding)
                 bag.write(cid, m.log_time, m.publish_time, m.data)
             for ch in res.channels.values():  # topics without any surviving message
                 if ch.topic not in {c.topic for c in bag.channels.values()}:
                     bag.add_topic(ch.topic, ch.type, ch.schema, encoding=ch.schema_encoding or "ros2msg",
-                                  offered_qos_profiles=ch.offered_qos_profiles, type_hash=ch.type_hash,
+                                  offered_qos_profiles=qos(ch), type_hash=ch.type_hash,
                                   serialization_format=ch.message_encoding)
             total.messages += res.messages
             total.truncated |= res.truncated

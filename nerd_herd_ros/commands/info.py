@@ -71,6 +71,8 @@ def run(args: argparse.Namespace) -> int:
                   + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "")
                   + (f", {res.unknown_channel_messages} message(s) of undeclared channels skipped"
                      if res.unknown_channel_messages else "") + f") into {out}")
+            for note in res.notes:
+                print(f"Note: {note}")
             path = out
         s = reader.summarize(path)
         checks = reader.verify(path) if getattr(args, "verify", False) else None
