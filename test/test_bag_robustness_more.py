@@ -57,3 +57,99 @@ def test_unreadable_qos_metadata_is_unknown_qos_noted_once(tmp_path: Path, qos: 
     out = capsys.readouterr()
     assert "Traceback" not in out.err and out.out.count("offered QoS unreadable") == 1
     assert reader.summarize(tmp_path / "rec").message_count == 1
+
+
+BOMB_BYTES = 256 << 20  # what a bomb chunk expands to; it declares len(records) (a few hundred bytes)
+
+
+def zstd_bomb() -> bytes:
+    zstandard = pytest.importorskip("zstandard")
+    c = zstandard.ZstdCompressor(level=1).compressobj(size=BOMB_BYTES)  # the frame states its (huge) size
+    zeros = bytes(1 << 20)
+    return b"".join(c.compress(zeros) for _ in range(BOMB_BYTES >> 20)) + c.flush()
+
+
+def lz4_bomb() -> bytes:
+    lz4_frame = pytest.importorskip("lz4.frame")
+    c = lz4_frame.LZ4FrameCompressor()
+    zeros = bytes(1 << 20)
+    return c.begin(source_size=BOMB_BYTES) + b"".join(c.compress(zeros) for _ in range(BOMB_BYTES >> 20)) + c.flush()
+
+
+def bomb_mcap(path: Path, compression: str, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A finished MCAP (summary, chunk index) whose one chunk declares its true size but expands to 256 MiB."""
+    import mcap.writer
+    from mcap.writer import CompressionType, Writer
+
+    bomb = zstd_bomb() if compression == "zstd" else lz4_bomb()
+    with monkeypatch.context() as m:
+        if compression == "zstd":
+            m.setattr(mcap.writer.zstandard, "compress", lambda _data: bomb)
+        else:
+            m.setattr(mcap.writer.lz4.frame, "compress", lambda _data: bomb)
+        with open(path, "wb") as f:
+            w = Writer(f, compression=CompressionType.ZSTD if compression == "zstd" else CompressionType.LZ4)
+            w.start(profile="ros2", library="bomb")
+            sid = w.register_schema(STRING, "ros2msg", STRING_DEF.encode())
+            cid = w.register_channel("/robot_0/behavior", "cdr", sid)
+            for t in range(3):
+                w.add_message(cid, log_time=t, publish_time=t, data=HELLO)
+            w.finish()
+    return path
+
+
+def peak_bytes(call) -> int:
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        call()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_a_decompression_bomb_is_a_damaged_chunk_not_a_blow_up(tmp_path: Path, compression: str,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    f = bomb_mcap(tmp_path / "bomb.mcap", compression, monkeypatch)
+    limit = 16 << 20
+
+    checks: list = []
+    assert peak_bytes(lambda: checks.extend(reader.verify(f))) < limit  # the linear scan
+    assert len(checks[0].bad_chunk_offsets) == 1 and checks[0].messages == 0 and not checks[0].ok
+
+    def iterate() -> None:  # the finished file's indexed, log-time ordered read (what play and view use)
+        with pytest.raises(reader.BagReadError, match=r"bomb\.mcap: damaged chunk \(chunk at byte offset \d+"):
+            for _ in reader.iter_messages(f):
+                pass
+
+    assert peak_bytes(iterate) < limit
+
+    # A footer whose summary start points at the bomb chunk: the summary is not read through it.
+    import struct
+
+    from nerd_herd_ros.bag import writer as wr
+
+    data = bytearray(f.read_bytes())
+    chunk_at = len(wr.MAGIC)
+    while data[chunk_at] != wr.OP_CHUNK:  # the first chunk record
+        chunk_at += 9 + struct.unpack_from("<Q", data, chunk_at + 1)[0]
+    footer_at = len(data) - len(wr.MAGIC) - 29
+    struct.pack_into("<Q", data, footer_at + 9, chunk_at)
+    g = tmp_path / "bomb_summary.mcap"
+    g.write_bytes(bytes(data))
+    got: list = []
+    assert peak_bytes(lambda: got.append(reader.summarize(g))) < limit
+    assert got[0].message_count == 0
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "zstandard"])
+def test_decompression_stops_at_the_declared_size(compression: str) -> None:
+    bomb = lz4_bomb() if compression == "lz4" else zstd_bomb()
+    if compression == "zstandard":  # the fallback without compression.zstd / backports.zstd
+        assert peak_bytes(lambda: reader._zstandard_frames(bomb, 100)) < 4 << 20
+        assert reader._zstandard_frames(bomb, 100) is None
+        return
+    assert peak_bytes(lambda: reader._decompress(compression, bomb, 100)) < 4 << 20
+    assert reader._decompress(compression, bomb, 100) is None

@@ -254,23 +254,21 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 res.rosbag2_metadata = meta.get("serialized_metadata")
 
     def chunk(body: memoryview, partial: bool) -> Iterator[BagMessage]:
-        if len(body) < 8 + 8 + 8 + 4 + 4:
-            return
-        _start, _end, usize, crc = struct.unpack_from("<QQQI", body, 0)
-        comp, o = _read_str(body, 28)
-        (rlen,) = struct.unpack_from("<Q", body, o) if o + 8 <= len(body) else (0,)
-        data = body[o + 8:o + 8 + rlen]
-        if comp:
-            if partial:
-                return
-            data = _decompress(comp, bytes(data), usize)
-            if data is None or len(data) != usize:
+        if not partial:
+            try:
+                data = _open_chunk(body)
+            except (struct.error, ValueError, UnicodeDecodeError):
                 damaged()
                 return
-        if not partial and crc and zlib.crc32(data) != crc:  # the CRC is of the uncompressed records
-            damaged()
+            yield from records(data, partial=False)
             return
-        yield from records(data, partial)
+        if len(body) < 8 + 8 + 8 + 4 + 4:
+            return
+        comp, o = _read_str(body, 28)
+        if comp:  # a cut-off compressed chunk cannot be decompressed
+            return
+        (rlen,) = struct.unpack_from("<Q", body, o) if o + 8 <= len(body) else (0,)
+        yield from records(body[o + 8:o + 8 + rlen], partial=True)
 
     with open(path, "rb") as f:
         size = os.fstat(f.fileno()).st_size
@@ -305,12 +303,69 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 damaged()
 
 
+def _open_chunk(body: bytes | memoryview) -> bytes | memoryview:
+    """The records of a complete Chunk record's body: decompressed (never past the declared size), CRC-checked.
+
+    Raises ``ValueError`` (or ``struct.error``) saying what is wrong with a damaged chunk.
+    """
+    _start, _end, usize, crc = struct.unpack_from("<QQQI", body, 0)
+    comp, o = _read_str(body, 28)
+    (rlen,) = struct.unpack_from("<Q", body, o)
+    if o + 8 + rlen > len(body):
+        raise ValueError("chunk records run past the chunk")
+    data: bytes | memoryview = memoryview(body)[o + 8:o + 8 + rlen]
+    if comp:
+        data = _decompress(comp, bytes(data), usize)
+        if data is None or len(data) != usize:
+            raise ValueError(f"{comp} data does not decompress to the declared {usize} bytes")
+    if crc and zlib.crc32(data) != crc:  # the CRC is of the uncompressed records
+        raise ValueError("CRC mismatch")
+    return data
+
+
+def _frames(make, data: bytes, size: int) -> bytes | None:
+    """Decompress the frames of ``data`` with decompressor objects from ``make()``, at most ``size`` bytes.
+
+    None when the output would exceed ``size`` (a decompression bomb: a chunk declaring a small size that
+    expands without end is never expanded past it) or a frame is cut off.
+    """
+    out = bytearray()
+    while True:
+        d = make()
+        out += d.decompress(data, max_length=size + 1 - len(out))
+        if len(out) > size or not d.eof:
+            return None
+        data = d.unused_data
+        if not data:
+            return bytes(out)
+
+
+def _zstandard_frames(data: bytes, size: int) -> bytes | None:
+    import io
+
+    import zstandard
+
+    out = bytearray()
+    with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data), read_across_frames=True) as r:
+        while len(out) <= size:
+            got = r.read(size + 1 - len(out))
+            if not got:
+                break
+            out += got
+    return None if len(out) > size else bytes(out)
+
+
 def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
+    """The records of a compressed chunk, never more than its declared uncompressed ``size``.
+
+    None when the compression is unknown or its module missing, the data is not valid, or it expands
+    beyond ``size`` (all of these make the chunk a damaged one).
+    """
     try:
         if comp == "lz4":
             import lz4.frame
 
-            return lz4.frame.decompress(data)
+            return _frames(lz4.frame.LZ4FrameDecompressor, data, size)
         if comp == "zstd":
             try:
                 from compression import zstd  # Python 3.14
@@ -318,10 +373,8 @@ def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
                 try:
                     from backports import zstd  # type: ignore[no-redef]
                 except ImportError:
-                    import zstandard
-
-                    return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-            return zstd.decompress(data)
+                    return _zstandard_frames(data, size)
+            return _frames(zstd.ZstdDecompressor, data, size)
     except Exception:  # noqa: BLE001 -- any decoder failure is a bad chunk
         return None
     return None
@@ -336,6 +389,8 @@ def _summary_of_file(path: Path):
     try:
         with open(path, "rb") as f:
             _check_magic(f, path)
+            if _summary_problem(f) is not None:
+                return None
             f.seek(0)
             summary = make_reader(f).get_summary()
     except (McapError, struct.error, OSError, ValueError, EOFError):
@@ -345,6 +400,44 @@ def _summary_of_file(path: Path):
     if summary is None or summary.statistics is None:
         return None
     return summary
+
+
+#: What a summary section may hold (no Chunk, Message or Attachment: nothing to decompress or to load big).
+_SUMMARY_OPS = frozenset({w.OP_SCHEMA, w.OP_CHANNEL, w.OP_CHUNK_INDEX, 0x0A, w.OP_STATISTICS, w.OP_METADATA_INDEX,
+                          w.OP_SUMMARY_OFFSET})
+_FOOTER = struct.Struct("<BQQQI")
+
+
+def _summary_problem(f) -> str | None:
+    """What is wrong with the summary section of the open file ``f`` (None: sound, or there is none).
+
+    Walks the records between the footer's summary start and the footer without loading them whole: a
+    summary start outside the file, a record that is not a summary record (the mcap library would
+    decompress a chunk found there, unbounded) or one running past the footer is damage.
+    """
+    size = os.fstat(f.fileno()).st_size
+    footer_at = size - len(w.MAGIC) - _FOOTER.size
+    if footer_at < len(w.MAGIC):
+        return None
+    f.seek(footer_at)
+    op, length, start, _offsets, _crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    if op != w.OP_FOOTER or length != _FOOTER.size - 9 or start == 0:
+        return None  # no footer (a truncated file) or no summary: not a damaged summary
+    if not len(w.MAGIC) <= start <= footer_at:
+        return f"the footer's summary start {start} is outside the file"
+    o = start
+    f.seek(o)
+    while o < footer_at:
+        if o + 9 > footer_at:
+            return f"a record at byte offset {o} runs past the footer"
+        op, length = w._REC.unpack(f.read(9))
+        if op not in _SUMMARY_OPS:
+            return f"a record of opcode 0x{op:02x} at byte offset {o}, not a summary record"
+        if length > footer_at - o - 9:
+            return f"a record at byte offset {o} runs past the footer"
+        o += 9 + length
+        f.seek(o)
+    return None
 
 
 def channels_of(summary) -> dict[int, ChannelInfo]:
@@ -462,34 +555,75 @@ def verify(path: str | os.PathLike[str]) -> list[FileCheck]:
 
 # -- iteration --------------------------------------------------------------------------------------------
 def iter_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-    """Every message of the bag in log-time order (file order for a file without summary)."""
+    """Every message of the bag in log-time order (file order for a file without summary).
+
+    A finished file is read chunk by chunk through its chunk indexes, each chunk decompressed by
+    :func:`_open_chunk` (never past its declared size) and CRC-checked; a damaged one is a
+    :class:`BagReadError` naming the file and the chunk's offset.
+    """
     files, _ = bag_files(path)
     want = None if topics is None else set(topics)
     for f in files:
         summary = _summary_of_file(f)
-        if summary is None:
+        if summary is None or not summary.chunk_indexes:
             for m in scan(f):
                 if want is None or m.channel.topic in want:
                     yield m
             continue
-        from mcap.exceptions import McapError
-        from mcap.reader import make_reader
+        yield from _iter_indexed(f, summary, want)
 
-        chans = channels_of(summary)
-        with open(f, "rb") as fh:
-            reader = make_reader(fh, validate_crcs=True)
+
+def _iter_indexed(f: Path, summary, want: set[str] | None) -> Iterator[BagMessage]:
+    """The messages of the chunks a finished file's summary indexes, merged in log-time order."""
+    import heapq
+
+    chans = channels_of(summary)
+
+    def fail(offset: int, why: str) -> BagReadError:
+        return BagReadError(f"{f}: damaged chunk (chunk at byte offset {offset}): {why}; "
+                            "`nerd_herd info --recover` keeps the undamaged chunks")
+
+    # (time, 0 = a chunk to open | 1 = a message, chunk offset, index in the chunk, payload)
+    queue: list[tuple[int, int, int, int, object]] = []
+    for ci in summary.chunk_indexes:
+        ids = ci.message_index_offsets
+        if want is not None and ids and not any(cid not in chans or chans[cid].topic in want for cid in ids):
+            continue
+        queue.append((ci.message_start_time, 0, ci.chunk_start_offset, -1, ci))
+    heapq.heapify(queue)
+    with open(f, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        while queue:
+            t, kind, offset, _i, item = heapq.heappop(queue)
+            if kind == 1:
+                yield item  # type: ignore[misc]
+                continue
+            if not 0 < offset <= size - 9:
+                raise fail(offset, "the chunk index points outside the file")
+            fh.seek(offset)
+            op, length = w._REC.unpack(fh.read(9))
+            if op != w.OP_CHUNK or length > size - offset - 9:
+                raise fail(offset, "no chunk record there")
             try:
-                for _schema, ch, msg in reader.iter_messages(topics=None if want is None else sorted(want),
-                                                              log_time_order=True):
-                    yield BagMessage(chans[ch.id], msg.log_time, msg.publish_time, msg.data)
-            except (McapError, ValueError, struct.error, EOFError, KeyError) as exc:
-                scanned = ScanResult()
-                for _ in scan(f, scanned):  # find which chunks are damaged (this error path only)
-                    pass
-                bad = scanned.bad_chunk_offsets
-                where = f" (chunk at byte offset {', '.join(map(str, bad))})" if bad else ""
-                raise BagReadError(f"{f}: damaged chunk{where}: {exc or type(exc).__name__}; "
-                                   "`nerd_herd info --recover` keeps the undamaged chunks") from exc
+                data = _open_chunk(memoryview(fh.read(length)))
+                o, n, index = 0, len(data), 0
+                while o < n:
+                    op, length = w._REC.unpack_from(data, o)
+                    body_start = o + 9
+                    if body_start + length > n:
+                        raise ValueError("a record runs past the chunk")
+                    if op == w.OP_MESSAGE:
+                        cid, _seq, log, pub = struct.unpack_from("<HIQQ", data, body_start)
+                        ch = chans.get(cid)
+                        if ch is None:
+                            raise ValueError(f"a message of channel {cid}, which the summary does not declare")
+                        if want is None or ch.topic in want:
+                            msg = BagMessage(ch, log, pub, bytes(data[body_start + 22:body_start + length]))
+                            heapq.heappush(queue, (log, 1, offset, index, msg))
+                            index += 1
+                    o = body_start + length
+            except (struct.error, ValueError, UnicodeDecodeError) as exc:
+                raise fail(offset, str(exc) or type(exc).__name__) from exc
 
 
 def channels(path: str | os.PathLike[str]) -> dict[str, ChannelInfo]:
