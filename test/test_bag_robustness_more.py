@@ -153,3 +153,41 @@ def test_decompression_stops_at_the_declared_size(compression: str) -> None:
         return
     assert peak_bytes(lambda: reader._decompress(compression, bomb, 100)) < 4 << 20
     assert reader._decompress(compression, bomb, 100) is None
+
+
+def finished_bag(path: Path) -> Path:
+    """A small bag directory written by the project's own writer (metadata.yaml + one .mcap)."""
+    from nerd_herd_ros.bag.writer import BagWriter
+
+    w = BagWriter(path, chunk_size=4096)
+    cid = w.add_topic("/robot_0/behavior", STRING, STRING_DEF)
+    for i in range(20):
+        w.write(cid, 1_000_000_000 + i, 1_000_000_000 + i, HELLO)
+    w.close()
+    return path
+
+
+@pytest.mark.parametrize("text", ["[" * 20000, "- " * 5000 + "x",
+                                  "{" * 5000 + "}" * 5000])
+def test_a_deeply_nested_metadata_yaml_is_a_one_line_error(tmp_path: Path, text: str,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros import cli
+
+    bag = finished_bag(tmp_path / "b")
+    (bag / "metadata.yaml").write_text(text)
+    for call in (reader.summarize, reader.channels, lambda p: list(reader.iter_messages(p))):
+        with pytest.raises(reader.BagReadError, match="metadata.yaml: .*nested too deeply"):
+            call(bag)
+    assert cli.main(["info", str(bag)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("nerd_herd info: ") and err.count("\n") == 1 and "metadata.yaml" in err
+
+
+def test_an_oversized_metadata_yaml_is_refused_unread(tmp_path: Path) -> None:
+    from nerd_herd_ros.params import MAX_YAML_BYTES
+
+    bag = finished_bag(tmp_path / "b")
+    with open(bag / "metadata.yaml", "wb") as f:
+        f.truncate(MAX_YAML_BYTES + 1)  # sparse: no disk used
+    with pytest.raises(reader.BagReadError, match="metadata.yaml: .*bytes"):
+        reader.summarize(bag)

@@ -229,7 +229,11 @@ class BagMetadata:
 
     @classmethod
     def from_yaml(cls, text: str) -> BagMetadata:
-        data = yaml.safe_load(text)
+        """Parse the text of ``metadata.yaml``; ``ValueError`` or ``yaml.YAMLError`` if it is not one."""
+        try:
+            data = yaml.safe_load(text)
+        except RecursionError as exc:  # e.g. thousands of '[': PyYAML's composer recurses per level
+            raise ValueError("not valid YAML (nested too deeply)") from exc
         if not isinstance(data, dict):
             raise ValueError("not a rosbag2 metadata document")
         info = data.get("rosbag2_bagfile_information", data)

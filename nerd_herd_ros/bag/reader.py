@@ -128,9 +128,14 @@ def bag_files(path: str | os.PathLike[str]) -> tuple[list[Path], BagMetadata | N
     meta = None
     mfile = p / "metadata.yaml"
     if mfile.is_file():
+        from nerd_herd_ros.files import read_small_file
+        from nerd_herd_ros.params import MAX_YAML_BYTES, yaml_error_text
+
         try:
-            meta = BagMetadata.from_yaml(mfile.read_text(encoding="utf-8"))
-        except (OSError, ValueError, yaml.YAMLError) as exc:
+            meta = BagMetadata.from_yaml(read_small_file(mfile, MAX_YAML_BYTES).decode("utf-8"))
+        except yaml.YAMLError as exc:
+            raise BagReadError(f"cannot read {mfile}: {yaml_error_text(exc)}") from exc
+        except (OSError, ValueError) as exc:  # a FileRefused (too big) and a UnicodeDecodeError are ValueErrors
             raise BagReadError(f"cannot read {mfile}: {' '.join(str(exc).split())}") from exc
         except (TypeError, AttributeError, KeyError) as exc:  # valid YAML, wrong structure
             raise BagReadError(f"cannot read {mfile}: not a rosbag2 metadata document "
