@@ -191,3 +191,27 @@ def test_an_oversized_metadata_yaml_is_refused_unread(tmp_path: Path) -> None:
         f.truncate(MAX_YAML_BYTES + 1)  # sparse: no disk used
     with pytest.raises(reader.BagReadError, match="metadata.yaml: .*bytes"):
         reader.summarize(bag)
+
+
+def test_recovering_a_finished_bag_says_finished(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros import cli
+
+    bag = finished_bag(tmp_path / "b")
+    _, res = reader.recover(bag, tmp_path / "r1")
+    assert res.footer and not res.truncated
+    assert cli.main(["info", str(bag), "--recover", str(tmp_path / "r2")]) == 0
+    assert "(finished)" in capsys.readouterr().out
+
+    cut = tmp_path / "cut"  # the same file without its footer and summary: unfinished, not finished
+    cut.mkdir()
+    data = (bag / "b_0.mcap").read_bytes()
+    (cut / "b_0.mcap").write_bytes(data[:len(data) // 2])
+    _, res = reader.recover(cut, tmp_path / "r3")
+    assert not res.footer and res.truncated
+    for names in (("a.mcap", "b.mcap"), ("b.mcap", "a.mcap")):  # two files, one of them cut: not finished
+        two = tmp_path / f"two_{names[0]}"
+        two.mkdir()
+        (two / names[0]).write_bytes(data)
+        (two / names[1]).write_bytes(data[:len(data) // 2])
+        _, res = reader.recover(two, tmp_path / f"r_{names[0]}")
+        assert not res.footer and res.messages > 20

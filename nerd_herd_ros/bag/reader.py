@@ -689,6 +689,7 @@ def recover(src: str | os.PathLike[str], dst: str | os.PathLike[str]) -> tuple[B
                                   serialization_format=ch.message_encoding)
             total.messages += res.messages
             total.truncated |= res.truncated
+            total.footer = res.footer and (total.footer or f == files[0])  # finished: every file has its footer
             total.bad_chunks += res.bad_chunks
             total.unknown_channel_messages += res.unknown_channel_messages
             total.channels.update({len(total.channels) + k: v for k, v in res.channels.items()})
