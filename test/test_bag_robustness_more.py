@@ -215,3 +215,44 @@ def test_recovering_a_finished_bag_says_finished(tmp_path: Path, capsys: pytest.
         (two / names[1]).write_bytes(data[:len(data) // 2])
         _, res = reader.recover(two, tmp_path / f"r_{names[0]}")
         assert not res.footer and res.messages > 20
+
+
+def edit_statistics(src: Path, dst: Path) -> None:
+    """A copy of ``src`` whose summary Statistics record claims 1000 messages fewer (the CRC left as it was)."""
+    import struct
+
+    from nerd_herd_ros.bag import writer as wr
+
+    b = bytearray(src.read_bytes())
+    _op, _ln, start, offsets, _crc = struct.unpack_from("<BQQQI", b, len(b) - 8 - 29)
+    o = start
+    while o < offsets:
+        op, ln = struct.unpack_from("<BQ", b, o)
+        if op == wr.OP_STATISTICS:
+            (count,) = struct.unpack_from("<Q", b, o + 9)
+            struct.pack_into("<Q", b, o + 9, count + 1000)
+        o += 9 + ln
+    dst.write_bytes(bytes(b))
+
+
+def test_an_edited_summary_is_not_trusted(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from nerd_herd_ros import cli
+
+    bag = finished_bag(tmp_path / "b")
+    good = reader.summarize(bag)
+    assert good.complete and good.message_count == 20 and not good.notes
+    bad = tmp_path / "bad.mcap"
+    edit_statistics(bag / "b_0.mcap", bad)
+
+    s = reader.summarize(bad)  # the counts are the data's, and the damage is said
+    assert s.message_count == 20 and [t.message_count for t in s.topics] == [20] and not s.complete
+    assert any("summary section damaged" in n and "CRC" in n for n in s.notes), s.notes
+    (check,) = reader.verify(bad)
+    assert not check.ok and any("summary section is damaged" in p for p in check.problems)
+    assert [m.log_time for m in reader.iter_messages(bad)] == [1_000_000_000 + i for i in range(20)]
+
+    assert cli.main(["info", str(bad)]) == 0
+    out = capsys.readouterr().out
+    assert "Messages:          20" in out and "summary section damaged" in out
+    assert cli.main(["info", "--verify", str(bad)]) == 1
+    assert "Traceback" not in capsys.readouterr().err

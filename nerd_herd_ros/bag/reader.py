@@ -387,24 +387,43 @@ def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
 
 # -- summaries --------------------------------------------------------------------------------------------
 def _summary_of_file(path: Path):
-    """The mcap library's Summary of a finished file, or None when it has none (truncated)."""
+    """The mcap library's Summary of a finished file, or None when it has none or it is damaged."""
+    return _summary_and_problem(path)[0]
+
+
+def _summary_and_problem(path: Path):
+    """(Summary or None, what is wrong with the file's summary section or None).
+
+    The summary is None without a problem when the file has none to use (truncated by a crash, no
+    footer, or no statistics): it is then scanned.  A summary section that fails its CRC (the footer's
+    ``summary_crc``, checked when not 0), holds anything but summary records, or that the mcap library
+    cannot parse is a problem: it is not trusted either, so the data is scanned instead and the problem
+    reported (by :func:`summarize` as a note, by :func:`verify` as damage).
+    """
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as f:
             _check_magic(f, path)
-            if _summary_problem(f) is not None:
-                return None
+            present, problem = _summary_problem(f)
+            if not present or problem is not None:
+                return None, problem
             f.seek(0)
             summary = make_reader(f).get_summary()
-    except (McapError, struct.error, OSError, ValueError, EOFError):
-        return None
-    except Exception:  # noqa: BLE001 -- mcap raises assorted errors on damaged footers
-        return None
+    except OSError:
+        return None, None
+    except (McapError, struct.error, ValueError, EOFError) as exc:
+        return None, _unparsable(exc)
+    except Exception as exc:  # noqa: BLE001 -- mcap raises assorted errors on damaged summaries
+        return None, _unparsable(exc)
     if summary is None or summary.statistics is None:
-        return None
-    return summary
+        return None, None
+    return summary, None
+
+
+def _unparsable(exc: BaseException) -> str:
+    return f"not readable ({' '.join(str(exc).split()) or type(exc).__name__})"
 
 
 #: What a summary section may hold (no Chunk, Message or Attachment: nothing to decompress or to load big).
@@ -413,36 +432,50 @@ _SUMMARY_OPS = frozenset({w.OP_SCHEMA, w.OP_CHANNEL, w.OP_CHUNK_INDEX, 0x0A, w.O
 _FOOTER = struct.Struct("<BQQQI")
 
 
-def _summary_problem(f) -> str | None:
-    """What is wrong with the summary section of the open file ``f`` (None: sound, or there is none).
+def _summary_problem(f) -> tuple[bool, str | None]:
+    """Whether the open file ``f`` has a footer naming a summary section, and what is wrong with that section.
 
-    Walks the records between the footer's summary start and the footer without loading them whole: a
+    Walks the records between the footer's summary start and the footer, reading them piecewise: a
     summary start outside the file, a record that is not a summary record (the mcap library would
-    decompress a chunk found there, unbounded) or one running past the footer is damage.
+    decompress a chunk found there, unbounded), one running past the footer, or a summary CRC that
+    does not match is damage.
     """
     size = os.fstat(f.fileno()).st_size
     footer_at = size - len(w.MAGIC) - _FOOTER.size
     if footer_at < len(w.MAGIC):
-        return None
+        return False, None
     f.seek(footer_at)
-    op, length, start, _offsets, _crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    footer = f.read(_FOOTER.size)
+    op, length, start, _offsets, want_crc = _FOOTER.unpack(footer)
     if op != w.OP_FOOTER or length != _FOOTER.size - 9 or start == 0:
-        return None  # no footer (a truncated file) or no summary: not a damaged summary
+        return False, None  # no footer (a truncated file) or no summary: not a damaged summary
     if not len(w.MAGIC) <= start <= footer_at:
-        return f"the footer's summary start {start} is outside the file"
+        return True, f"the footer's summary start {start} is outside the file"
+    crc = 0
     o = start
     f.seek(o)
     while o < footer_at:
         if o + 9 > footer_at:
-            return f"a record at byte offset {o} runs past the footer"
-        op, length = w._REC.unpack(f.read(9))
+            return True, f"a record at byte offset {o} runs past the footer"
+        head = f.read(9)
+        op, length = w._REC.unpack(head)
         if op not in _SUMMARY_OPS:
-            return f"a record of opcode 0x{op:02x} at byte offset {o}, not a summary record"
+            return True, f"a record of opcode 0x{op:02x} at byte offset {o}, not a summary record"
         if length > footer_at - o - 9:
-            return f"a record at byte offset {o} runs past the footer"
+            return True, f"a record at byte offset {o} runs past the footer"
+        crc = zlib.crc32(head, crc)
+        left = length
+        while left:
+            piece = f.read(min(left, 1 << 20))
+            if not piece:
+                return True, f"the file ends inside the record at byte offset {o}"
+            crc = zlib.crc32(piece, crc)
+            left -= len(piece)
         o += 9 + length
-        f.seek(o)
-    return None
+    crc = zlib.crc32(footer[:-4], crc)  # the CRC covers the summary and the footer up to the CRC itself
+    if want_crc and crc != want_crc:
+        return True, "its CRC does not match (edited or damaged)"
+    return True, None
 
 
 def channels_of(summary) -> dict[int, ChannelInfo]:
@@ -456,14 +489,20 @@ def channels_of(summary) -> dict[int, ChannelInfo]:
 
 
 def summarize(path: str | os.PathLike[str]) -> BagSummary:
-    """Duration, message counts per topic, types, sizes of a bag (directory or ``.mcap`` file)."""
+    """Duration, message counts per topic, types, sizes of a bag (directory or ``.mcap`` file).
+
+    A finished file is summarised from its summary section, cheaply, once that section's CRC (and
+    structure) is checked; a file whose summary section is damaged -- edited counts, a flipped bit -- is
+    scanned like one without a summary, so the counts are those of the data, and a note says the summary
+    is damaged (``complete`` is then False; ``--verify`` reports it as damage).
+    """
     files, meta = bag_files(path)
     topics: dict[str, TopicSummary] = {}
     start, end, count = None, 0, 0
     complete = True
     notes: list[str] = []
     for f in files:
-        summary = _summary_of_file(f)
+        summary, problem = _summary_and_problem(f)
         if summary is not None:
             st = summary.statistics
             chans = channels_of(summary)
@@ -483,7 +522,8 @@ def summarize(path: str | os.PathLike[str]) -> BagSummary:
             count += res.messages
             chans = res.channels
             what = "truncated" if res.truncated else "without summary"
-            notes.append(f"{f.name}: {what} (not finalised); {res.messages} complete messages found by scanning"
+            what = f"summary section damaged, {problem}, not used" if problem else f"{what} (not finalised)"
+            notes.append(f"{f.name}: {what}; {res.messages} complete messages found by scanning"
                          + (f", {res.bad_chunks} damaged chunk(s) skipped" if res.bad_chunks else "")
                          + "; `nerd_herd info --recover` rewrites it as a complete bag")
             if res.unknown_channel_messages:
@@ -518,6 +558,8 @@ class FileCheck:
     truncated: bool
     #: messages the file's summary section claims (None: no summary, a file the recorder did not finish)
     summary_messages: int | None
+    #: what is wrong with the file's summary section (its CRC, its records), None when sound or absent
+    summary_problem: str | None = None
 
     @property
     def problems(self) -> list[str]:
@@ -529,6 +571,8 @@ class FileCheck:
         if self.unknown_channel_messages:
             out.append(f"{self.unknown_channel_messages} message(s) of channels never declared (their definition "
                        "was in a damaged part)")
+        if self.summary_problem:
+            out.append(f"the summary section is damaged: {self.summary_problem}")
         if self.summary_messages is not None and self.summary_messages != self.messages:
             out.append(f"the summary section claims {self.summary_messages} messages, "
                        f"{self.messages} are readable")
@@ -549,12 +593,13 @@ def verify(path: str | os.PathLike[str]) -> list[FileCheck]:
     files, _ = bag_files(path)
     out = []
     for f in files:
-        summary = _summary_of_file(f)
+        summary, problem = _summary_and_problem(f)
         res = ScanResult()
         for _ in scan(f, res):
             pass
         out.append(FileCheck(f, res.chunks, res.messages, list(res.bad_chunk_offsets), res.unknown_channel_messages,
-                             res.truncated, None if summary is None else int(summary.statistics.message_count)))
+                             res.truncated, None if summary is None else int(summary.statistics.message_count),
+                             problem))
     return out
 
 
