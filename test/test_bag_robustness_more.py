@@ -155,6 +155,14 @@ def test_decompression_stops_at_the_declared_size(compression: str) -> None:
     assert reader._decompress(compression, bomb, 100) is None
 
 
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_a_chunk_declaring_more_than_a_gibibyte_is_not_expanded(compression: str) -> None:
+    """The cap trusted the declared size: a few kB of zeros that honestly declared 16 GiB took that much."""
+    bomb = lz4_bomb() if compression == "lz4" else zstd_bomb()
+    assert peak_bytes(lambda: reader._decompress(compression, bomb, 16 << 30)) < 4 << 20
+    assert reader._decompress(compression, bomb, reader.MAX_CHUNK_BYTES + 1) is None
+
+
 def finished_bag(path: Path) -> Path:
     """A small bag directory written by the project's own writer (metadata.yaml + one .mcap)."""
     from nerd_herd_ros.bag.writer import BagWriter

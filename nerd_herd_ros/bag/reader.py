@@ -360,12 +360,20 @@ def _zstandard_frames(data: bytes, size: int) -> bytes | None:
     return None if len(out) > size else bytes(out)
 
 
+#: A chunk declaring more uncompressed bytes than this is a damaged one, never expanded: writers cut chunks
+#: at a few MiB (this package's default is far below), and a few kB of zeros that honestly declare 16 GiB
+#: would otherwise take that much memory.
+MAX_CHUNK_BYTES = 1 << 30
+
+
 def _decompress(comp: str, data: bytes, size: int) -> bytes | None:
     """The records of a compressed chunk, never more than its declared uncompressed ``size``.
 
-    None when the compression is unknown or its module missing, the data is not valid, or it expands
-    beyond ``size`` (all of these make the chunk a damaged one).
+    None when the compression is unknown or its module missing, the data is not valid, it expands
+    beyond ``size``, or ``size`` is above :data:`MAX_CHUNK_BYTES` (all of these make the chunk a damaged one).
     """
+    if size > MAX_CHUNK_BYTES:
+        return None
     try:
         if comp == "lz4":
             import lz4.frame
