@@ -86,13 +86,47 @@ def test_a_negative_clock_time_is_dropped_and_counted(ros, tmp_path: Path, kind:
         executor.shutdown()
 
 
-def test_a_node_without_sim_time_has_no_guard(ros) -> None:
+@pytest.mark.parametrize("toggles", [("off", "on"), ("on",)], ids=["sim-time-off-and-on", "started-on-wall-time"])
+def test_sim_time_turned_on_later_is_guarded_too(ros, toggles: tuple[str, ...]) -> None:
+    """rclpy re-creates its /clock subscription with its own callback when use_sim_time becomes true again
+    (ros2 param set): the guard installed on the first subscription was gone, and the ValueError back."""
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
 
-    from nerd_herd_ros.ros.simclock import guard_sim_clock
+    from nerd_herd_ros.ros.simclock import SimClockGuard
 
-    node = Node("wall_time_node")
+    node = _behavior() if toggles[0] == "off" else _wall_time_behavior()
+    guard = node.clock_guard
+    assert isinstance(guard, SimClockGuard)
+    for state in toggles:
+        node.set_parameters([Parameter("use_sim_time", value=state == "on")])
+    assert node._time_source._clock_sub.callback is guard
+    driver = Node("clock_driver_toggle")
+    pub = driver.create_publisher(Clock, "/clock", 10)
+    executor = SingleThreadedExecutor()
+    for n in (node, driver):
+        executor.add_node(n)
     try:
-        assert guard_sim_clock(node) is None
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        bad = Clock()
+        bad.clock.sec = -5
+        pub.publish(bad)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        assert guard.rejected == 1
     finally:
-        node.destroy_node()
+        for n in (node, driver):
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+
+
+def _wall_time_behavior() -> Any:
+    from behavior_node.node import BehaviorNode
+
+    return BehaviorNode(namespace="robot_0")

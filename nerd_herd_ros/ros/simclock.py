@@ -35,17 +35,22 @@ class SimClockGuard:
 
 
 def guard_sim_clock(node: Node) -> SimClockGuard | None:
-    """Wrap ``node``'s ``/clock`` subscription, if it has one (``use_sim_time`` is on); returns the guard.
+    """Guard ``node``'s ``/clock`` handling, now and whenever ``use_sim_time`` is turned on later; the guard.
 
-    Call it once ``use_sim_time`` has its final value: rclpy creates the subscription when the parameter
-    becomes true.  Calling it again returns the guard already installed.
+    rclpy's time source subscribes with its ``clock_callback`` when ``use_sim_time`` becomes true and
+    destroys the subscription when it becomes false: the guard replaces that method on the node's time
+    source (so a later subscription gets it too) and the callback of the subscription there is now.
+    Calling it again returns the guard already installed; None for a node without a time source.
     """
     source = getattr(node, "_time_source", None)
-    sub = getattr(source, "_clock_sub", None)
-    if sub is None:
+    if source is None:
         return None
-    if isinstance(sub.callback, SimClockGuard):
-        return sub.callback
-    guard = SimClockGuard(node, sub.callback)
-    sub.callback = guard
+    current = vars(source).get("clock_callback")
+    if isinstance(current, SimClockGuard):
+        return current
+    guard = SimClockGuard(node, source.clock_callback)
+    source.clock_callback = guard
+    sub = getattr(source, "_clock_sub", None)
+    if sub is not None:
+        sub.callback = guard
     return guard
