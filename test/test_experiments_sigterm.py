@@ -161,6 +161,7 @@ import numba
 from nerd_herd_ros.commands.experiment import stop_signals
 
 sig = getattr(signal, sys.argv[1])
+linger = float(sys.argv[2])  # seconds the with-block goes on after the "compiler" returned
 # a ctypes callback whose code is numba's own, as llvmlite's object-cache callback is while a kernel compiles
 source = """
 import os
@@ -183,21 +184,23 @@ try:
     with stop_signals():
         libc.qsort(values, 2, ctypes.sizeof(ctypes.c_int), compare)
         print("returned from C", list(values), flush=True)
-        time.sleep(5.0)
-        print("not stopped", flush=True)
+        time.sleep(linger)
+    print("not stopped", flush=True)
 except KeyboardInterrupt as exc:  # Terminated is one
     print(type(exc).__name__, flush=True)
 '''
 
 
+@pytest.mark.parametrize("linger", [5.0, 0.0], ids=["retried", "held-to-the-end"])
 @pytest.mark.parametrize(("name", "stopped_by"), [("SIGTERM", "Terminated"), ("SIGINT", "KeyboardInterrupt")])
-def test_a_stop_signal_during_kernel_compilation_is_held_until_the_compiler_returns(name: str,
-                                                                                    stopped_by: str) -> None:
+def test_a_stop_signal_during_kernel_compilation_is_held_until_the_compiler_returns(name: str, stopped_by: str,
+                                                                                    linger: float) -> None:
     """SIGTERM while numba compiled a kernel raised Terminated inside llvmlite's ctypes callback: printed as
-    'Exception ignored ...' with a traceback and dropped (a Ctrl-C there did nothing at all)."""
+    'Exception ignored ...' with a traceback and dropped (a Ctrl-C there did nothing at all).  Held, it must
+    not be lost either when the run ends before the retry (linger 0)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run([sys.executable, "-c", _CALLBACK_SCRIPT, name], env=env, capture_output=True, text=True,
-                          timeout=60)
+    proc = subprocess.run([sys.executable, "-c", _CALLBACK_SCRIPT, name, str(linger)], env=env, capture_output=True,
+                          text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines() == ["returned from C [1, 2]", stopped_by], (proc.stdout, proc.stderr)
     assert "Exception ignored" not in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
@@ -215,3 +218,23 @@ def test_ctrl_c_before_the_command_runs_is_one_line(monkeypatch: pytest.MonkeyPa
     monkeypatch.setattr(cli, "build_parser", interrupted_import)
     assert cli.console() == 130
     assert capsys.readouterr().err == "nerd_herd: interrupted\n"
+
+
+def test_a_callers_alarm_timer_is_left_alone() -> None:
+    """stop_signals retried held signals with SIGALRM: a caller's own timer was swallowed and cancelled."""
+    from nerd_herd_ros.commands.experiment import stop_signals
+
+    class Alarm(Exception):
+        pass
+
+    def on_alarm(signum: int, frame: object) -> None:
+        raise Alarm
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.2)
+        with pytest.raises(Alarm), stop_signals():
+            time.sleep(5.0)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)

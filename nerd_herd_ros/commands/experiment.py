@@ -56,8 +56,10 @@ def stop_signals() -> Iterator[None]:
     so it still just dies.
 
     SIGTERM, and Ctrl-C where Python's default handler has it, that arrive while numba compiles a kernel
-    are held and retried every :data:`STOP_RETRY_S` until the compiler has returned: raised inside it,
-    the exception could be printed as ignored and lost (a Ctrl-C then did nothing).
+    are held and re-sent to this thread every :data:`STOP_RETRY_S` (from a timer thread) until the
+    compiler has returned: raised inside it, the exception could be printed as ignored and lost (a
+    Ctrl-C then did nothing).  One still held when the block ends is raised as it ends.  No other
+    signal or timer of the process is touched.
     """
     from nerd_herd_ros.experiments import runner
 
@@ -65,14 +67,12 @@ def stop_signals() -> Iterator[None]:
         yield
         return
     pid = os.getpid()
+    main = threading.get_ident()
     held: set[int] = set()
+    closing = False
+    retry: list[threading.Timer] = []
 
-    def deliver(frame: FrameType | None) -> None:
-        if not held:
-            return
-        if in_compiler(frame):
-            signal.setitimer(signal.ITIMER_REAL, STOP_RETRY_S)
-            return
+    def stop() -> None:
         terminate = signal.SIGTERM in held  # over a Ctrl-C held with it
         held.clear()
         if not terminate:
@@ -87,22 +87,43 @@ def stop_signals() -> Iterator[None]:
         if signum == signal.SIGTERM:
             runner.request_stop(now=False)  # the waiting loop, between trials, sees it even if held
         held.add(signum)
-        deliver(frame)
-
-    def on_alarm(signum: int, frame: FrameType | None) -> None:
-        deliver(frame)
+        if closing:
+            return
+        if in_compiler(frame):
+            if not (retry and retry[0].is_alive()):
+                again = signal.SIGTERM if signal.SIGTERM in held else signal.SIGINT
+                retry[:] = [threading.Timer(STOP_RETRY_S, signal.pthread_kill, (main, again))]
+                retry[0].daemon = True
+                retry[0].start()
+            return
+        stop()
 
     runner.clear_stop()
-    handlers = {signal.SIGTERM: on_signal, signal.SIGALRM: on_alarm}
+    handlers = {signal.SIGTERM: on_signal}
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         handlers[signal.SIGINT] = on_signal
     previous = {signum: signal.signal(signum, handler) for signum, handler in handlers.items()}
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
+
+    def close() -> None:
+        nonlocal closing
+        closing = True  # a retry landing now is only held
+        for timer in retry:
+            timer.cancel()
+            timer.join()
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+
+    try:
+        yield
+    except BaseException:
+        close()
+        runner.clear_stop()
+        raise
+    close()
+    try:
+        if held:  # a stop that arrived in the last compile, as the block ended
+            stop()
+    finally:
         runner.clear_stop()
 
 
