@@ -660,3 +660,23 @@ def test_info_without_a_bag_is_a_usage_error(capsys: pytest.CaptureFixture[str])
 
     assert cli.main(["info"]) == 2
     assert "bag" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "code", "message"), [
+    (["info", "--recover", "{tmp}/missing", "{tmp}/out"], 1, "no bag at {tmp}/missing or at {tmp}/out"),
+    # a second run: OUT now exists, and the bag was taken as OUT ("cannot create bag directory ...")
+    (["info", "--recover", "{bag}", "{tmp}/done"], 2, "both {tmp}/done and {bag} exist"),
+])
+def test_info_recover_with_an_unclear_order_names_both_paths(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                             argv: list[str], code: int, message: str) -> None:
+    from nerd_herd_ros import cli
+
+    w = write_bag(tmp_path / "live", n=50, chunk_size=4096, close=False)
+    crashed = _crash_copy(w, tmp_path / "crashed")
+    w.close()
+    (tmp_path / "done").mkdir()
+    (tmp_path / "done" / "x.mcap").write_bytes(b"")
+    argv = [a.format(bag=crashed.parent, tmp=tmp_path) for a in argv]
+    assert cli.main(argv) == code
+    err = capsys.readouterr().err
+    assert message.format(bag=crashed.parent, tmp=tmp_path) in err and err.count("\n") == 1, err

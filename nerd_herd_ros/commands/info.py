@@ -55,8 +55,17 @@ def run(args: argparse.Namespace) -> int:
             print("nerd_herd info: a bag (directory or .mcap file) is required", file=sys.stderr)
             return 2
         args.bag, args.recover = args.recover, ""  # `info --recover BAG`: BAG is the bag, not the output
-    elif args.recover and not Path(args.bag).exists() and Path(args.recover).exists():
-        args.bag, args.recover = args.recover, args.bag  # `info --recover BAG OUT`: the order a user means
+    elif args.recover:  # argparse cannot tell `info BAG --recover OUT` from `info --recover BAG OUT`
+        bag, out = Path(args.bag), Path(args.recover)
+        if not bag.exists() and out.exists():
+            args.bag, args.recover = args.recover, args.bag  # `info --recover BAG OUT`: the order a user means
+        elif not bag.exists():
+            print(f"nerd_herd info: no bag at {args.recover} or at {args.bag}", file=sys.stderr)
+            return 1
+        elif out.exists() and not (out.is_dir() and not any(out.iterdir())):
+            print(f"nerd_herd info: both {args.bag} and {args.recover} exist, so which is the bag is unclear: "
+                  f"give it first and a new OUT (`nerd_herd info BAG --recover OUT`)", file=sys.stderr)
+            return 2
     path = Path(args.bag)
     try:
         if args.recover is not None:
