@@ -105,9 +105,15 @@ def check_params_file(path: str | Path, owners: Mapping[str, Sequence[str]]) -> 
         raise ConfigError(text if text.startswith(f"{path}:") else f"{path}: {text}") from exc
 
 
+def _every_instance(key: str, node: str) -> bool:
+    """Whether section ``key`` configures every instance of ``node`` (``/**``, ``/**/node``)."""
+    return key in WILDCARDS or key.strip("/") == f"**/{node}"
+
+
 def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
     nodes = sorted({n for ns in owners.values() for n in ns})
-    per_node: dict[str, dict[str, Any]] = {}
+    sections: list[tuple[str, dict[str, Any]]] = []
+    names: dict[str, set[str]] = {}
     for key, params in _sections(document):
         wildcard = key in WILDCARDS
         node = key.strip("/").split("/")[-1]
@@ -115,7 +121,8 @@ def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
             close = difflib.get_close_matches(node, nodes, n=1)
             raise ConfigError(f"{key}: configures no node of this package (its nodes: {', '.join(nodes)})"
                               + (f"; did you mean {close[0]}?" if close else ""))
-        for name, value in _leaves(_nested(params)).items():
+        leaves = _leaves(_nested(params))
+        for name in leaves:
             declared_by = owners.get(name)
             where = f"{key}: {name}"
             if not declared_by:
@@ -125,13 +132,25 @@ def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
             if not wildcard and node not in declared_by:
                 raise ConfigError(f"{where}: a parameter of {', '.join(declared_by)}, not of {node}")
             for owner in (declared_by if wildcard else (node,)):
-                per_node.setdefault(owner, {})[name] = value
+                names.setdefault(owner, set()).add(name)
+        sections.append((key, leaves))
+    # Each instance of a node gets the sections for every instance, and those for it alone, merged in file
+    # order (later over earlier, as rcl does): check every such combination, not one merge per node name.
     checked = {}
     for node, cls in CHECKED.items():
         known = {spec.name for spec in leaf_specs(cls)}
-        given = {k: v for k, v in per_node.get(node, {}).items() if k in known}
-        try:
-            checked[node] = build(cls, unflatten(given))
-        except ConfigError as exc:
-            raise ConfigError(f"{node}: {exc}") from exc
-    return FileCheck(world=checked["sim_node"], names={n: sorted(v) for n, v in sorted(per_node.items())})
+        own = list(dict.fromkeys(k for k, _ in sections if k not in WILDCARDS and k.strip("/").split("/")[-1] == node
+                                 and not _every_instance(k, node)))
+        for instance in [None, *own]:
+            given: dict[str, Any] = {}
+            for key, leaves in sections:
+                if _every_instance(key, node) or key == instance:
+                    given.update({k: v for k, v in leaves.items() if k in known})
+            try:
+                config = build(cls, unflatten(given))
+            except ConfigError as exc:
+                who = instance or (f"{node} (every instance without a section of its own)" if own else node)
+                raise ConfigError(f"{who}: {exc}") from exc
+            if instance is None:
+                checked[node] = config
+    return FileCheck(world=checked["sim_node"], names={n: sorted(v) for n, v in sorted(names.items())})

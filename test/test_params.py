@@ -369,6 +369,14 @@ _WORLD = (REPO / "config" / "world.yaml").read_text()
     ("/**:\n  ros__parameters:\n    home: {margin: -3}\n", 2, r"behavior_node: home\.margin: -3.0 is outside"),
     ("/**:\n  ros__parameters:\n    robots: {count: two}\n", 2, r"sim_node: robots\.count"),
     ("/**:\n  ros__parameters:\n    robts: {count: 3}\n", 2, r"robts\.count: no node of this package declares it"),
+    # one merge per node name hid a value some instance gets: it then refused to start
+    ("/**:\n  ros__parameters: {motion: {max_speed: 99.0}}\n/robot_0/behavior_node:\n  ros__parameters: "
+     "{motion: {max_speed: 0.1}}\n", 2, r"behavior_node \(every instance without a section of its own\): "
+     r"motion\.max_speed: 99\.0 is outside"),
+    ("/robot_0/behavior_node:\n  ros__parameters: {motion: {max_speed: 99.0}}\n/robot_1/behavior_node:\n  "
+     "ros__parameters: {motion: {max_speed: 0.1}}\n", 2, r"/robot_0/behavior_node: motion\.max_speed: 99\.0"),
+    ("/**:\n  ros__parameters: {motion: {max_speed: 0.2}}\n/robot_0/behavior_node:\n  ros__parameters: "
+     "{motion: {max_speed: 0.1}}\n", 0, r"valid: 5 robots"),
 ])
 def test_config_command_checks_a_file_against_every_node(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                           text: str, code: int, message: str) -> None:
