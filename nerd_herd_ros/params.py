@@ -237,38 +237,53 @@ def section_applies(key: Any, node_name: str | None) -> bool:
     return key in WILDCARDS or (node_name is not None and key.strip("/").split("/")[-1] == node_name)
 
 
-def ros_parameters(document: Any, node_name: str | None = None) -> dict[str, Any]:
-    """The ``ros__parameters`` mapping of a params document (``/**`` then the node's).
+def node_sections(document: Any) -> list[tuple[str, Mapping[str, Any]]] | None:
+    """A params document's ``(section key, ros__parameters)`` pairs in file order; None for a bare mapping.
 
-    A document either is a bare mapping of parameters or consists of node sections
-    (``<node>: {ros__parameters: {...}}``) only; a mixture is an error (ROS would ignore
-    the plain keys), and so is a document none of whose sections applies to ``node_name``
-    (a misspelt node name would otherwise configure nothing).
+    A mixture of plain keys and node sections is an error (ROS would ignore the plain keys), and so is a
+    section holding anything but ``ros__parameters``, or one that is not a mapping (an empty one is ``{}``).
     """
     if not isinstance(document, Mapping):
         raise ConfigError(f"<root>: expected a mapping, got {type(document).__name__}")
     sections = [k for k in document if _is_section(document[k])]
     if not sections:
-        return _nested(document)
+        return None
     plain = [k for k in document if k not in sections]
     if plain:
         raise ConfigError(f"{plain[0]}: a plain key beside node sections ({', '.join(map(str, sections))}); "
                           "ROS reads only a section's ros__parameters, so put it under one")
-    applying = [k for k in sections if section_applies(k, node_name)]
-    if not applying:
-        wanted = "/**" + (f" or {node_name}" if node_name else "")
-        raise ConfigError(f"no section applies to {node_name or 'every node'} (sections: "
-                          f"{', '.join(map(str, sections))}; expected {wanted})")
-    merged: dict[str, Any] = {}
-    for key in applying:
+    out = []
+    for key in sections:
         extra = sorted(map(str, set(document[key]) - {"ros__parameters"}))
         if extra:
             raise ConfigError(f"{key}.{extra[0]}: a node section holds only ros__parameters")
         params = document[key]["ros__parameters"]
         if params is None:
-            continue
+            params = {}
         if not isinstance(params, Mapping):
             raise ConfigError(f"{key}.ros__parameters: expected a mapping, got {type(params).__name__}")
+        out.append((key, params))
+    return out
+
+
+def ros_parameters(document: Any, node_name: str | None = None) -> dict[str, Any]:
+    """The ``ros__parameters`` mapping of a params document (``/**`` then the node's).
+
+    A document either is a bare mapping of parameters or consists of node sections
+    (``<node>: {ros__parameters: {...}}``) only (see :func:`node_sections`), and one
+    none of whose sections applies to ``node_name`` is an error (a misspelt node name
+    would otherwise configure nothing).
+    """
+    sections = node_sections(document)
+    if sections is None:
+        return _nested(document)
+    applying = [(k, params) for k, params in sections if section_applies(k, node_name)]
+    if not applying:
+        wanted = "/**" + (f" or {node_name}" if node_name else "")
+        raise ConfigError(f"no section applies to {node_name or 'every node'} (sections: "
+                          f"{', '.join(str(k) for k, _ in sections)}; expected {wanted})")
+    merged: dict[str, Any] = {}
+    for _key, params in applying:
         _deep_merge(merged, _nested(params))
     return merged
 

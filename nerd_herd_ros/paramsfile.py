@@ -13,7 +13,7 @@ nothing, silently.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,11 +23,11 @@ from nerd_herd_ros.learning import LearnerParams
 from nerd_herd_ros.params import (
     WILDCARDS,
     ConfigError,
-    _is_section,
     _nested,
     build,
     leaf_specs,
     load_yaml,
+    node_sections,
     unflatten,
 )
 from nerd_herd_ros.sim.config import SimConfig
@@ -37,17 +37,21 @@ from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM_NODE_PARAMETERS
 CHECKED: dict[str, type] = {"sim_node": SimConfig, "behavior_node": BehaviorParams, "learner_node": LearnerParams}
 
 
-def core_parameters() -> dict[str, tuple[str, ...]]:
-    """The parameters known without ROS: the world's, sim_node's, the behaviors' and the learner's."""
+def parameter_owners(groups: Iterable[tuple[str, Iterable[str]]]) -> dict[str, tuple[str, ...]]:
+    """``(node, parameter names)`` groups -> each name with the nodes declaring it, in first-seen order."""
     owners: dict[str, list[str]] = {}
-    groups = [("sim_node", list(SIM_NODE_PARAMETERS))] + [
-        (node, [spec.name for spec in leaf_specs(cls)]) for node, cls in CHECKED.items()]
     for node, names in groups:
         for name in names:
             owners.setdefault(name, [])
             if node not in owners[name]:
                 owners[name].append(node)
     return {name: tuple(nodes) for name, nodes in owners.items()}
+
+
+def core_parameters() -> dict[str, tuple[str, ...]]:
+    """The parameters known without ROS: the world's, sim_node's, the behaviors' and the learner's."""
+    return parameter_owners([("sim_node", SIM_NODE_PARAMETERS)] + [
+        (node, [spec.name for spec in leaf_specs(cls)]) for node, cls in CHECKED.items()])
 
 
 @dataclass
@@ -69,27 +73,10 @@ def _leaves(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _sections(document: Any) -> list[tuple[str, Mapping[str, Any]]]:
-    if not isinstance(document, Mapping):
-        raise ConfigError(f"<root>: expected a mapping, got {type(document).__name__}")
-    keys = [k for k in document if _is_section(document[k])]
-    if not keys:
+    sections = node_sections(document)
+    if sections is None:
         return [("/**", document)]  # a bare mapping of parameters
-    plain = [k for k in document if k not in keys]
-    if plain:
-        raise ConfigError(f"{plain[0]}: a plain key beside node sections ({', '.join(map(str, keys))}); "
-                          "ROS reads only a section's ros__parameters, so put it under one")
-    out = []
-    for key in keys:
-        extra = sorted(map(str, set(document[key]) - {"ros__parameters"}))
-        if extra:
-            raise ConfigError(f"{key}.{extra[0]}: a node section holds only ros__parameters")
-        params = document[key]["ros__parameters"]
-        if params is None:
-            params = {}
-        if not isinstance(params, Mapping):
-            raise ConfigError(f"{key}.ros__parameters: expected a mapping, got {type(params).__name__}")
-        out.append((str(key), params))
-    return out
+    return [(str(key), params) for key, params in sections]
 
 
 def check_params_file(path: str | Path, owners: Mapping[str, Sequence[str]]) -> FileCheck:

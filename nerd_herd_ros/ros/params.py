@@ -140,21 +140,16 @@ def package_parameters() -> dict[str, tuple[str, ...]]:
     from learner_node.node import NODE_PARAMETERS as LEARNER
     from nerd_herd_ros.behaviors.params import BehaviorParams
     from nerd_herd_ros.learning import LearnerParams
+    from nerd_herd_ros.paramsfile import parameter_owners
     from nerd_herd_ros.sim.config import SimConfig
     from nerd_herd_ros.worldfile import NODE_PARAMETERS as SIM
 
-    owners: dict[str, list[str]] = {}
     groups = (("adapter_node", ADAPTER), ("radio_relay", RELAY), ("behavior_node", BEHAVIOR),
               ("learner_node", LEARNER), ("sim_node", SIM),
               ("sim_node", [spec.name for spec in leaf_specs(SimConfig)]),
               ("behavior_node", [spec.name for spec in leaf_specs(BehaviorParams)]),
               ("learner_node", [spec.name for spec in leaf_specs(LearnerParams)]))
-    for node_name, names in groups:
-        for name in names:
-            owners.setdefault(name, [])
-            if node_name not in owners[name]:
-                owners[name].append(node_name)
-    return {name: tuple(nodes) for name, nodes in owners.items()}
+    return parameter_owners(groups)
 
 
 def command_line_parameters(argv: Sequence[str], node_name: str) -> set[str]:
