@@ -13,6 +13,7 @@ nothing, silently.
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +22,6 @@ from typing import Any
 from nerd_herd_ros.behaviors.params import BehaviorParams
 from nerd_herd_ros.learning import LearnerParams
 from nerd_herd_ros.params import (
-    WILDCARDS,
     ConfigError,
     _nested,
     build,
@@ -92,18 +92,30 @@ def check_params_file(path: str | Path, owners: Mapping[str, Sequence[str]]) -> 
         raise ConfigError(text if text.startswith(f"{path}:") else f"{path}: {text}") from exc
 
 
-def _every_instance(key: str, node: str) -> bool:
-    """Whether section ``key`` configures every instance of ``node`` (``/**``, ``/**/node``)."""
-    return key in WILDCARDS or key.strip("/") == f"**/{node}"
+def _pattern(key: str) -> re.Pattern[str]:
+    """Section ``key`` as rcl matches it against a node's full name: a leading ``/`` is implied, ``*``
+    matches within one name component and ``**`` any number of components (``/**`` matches every node)."""
+    rx = ""
+    for part in key.strip("/").split("/"):
+        if part == "**":
+            rx += "(?:/[^/]+)*"
+        else:
+            rx += "/" + re.escape(part).replace(r"\*", "[^/]*")
+    return re.compile(rx)
+
+
+def _every_instance(pattern: re.Pattern[str], node: str) -> bool:
+    """Whether a section's ``pattern`` configures ``node`` in every namespace (``/**``, ``/**/node``)."""
+    return all(pattern.fullmatch(name) for name in (f"/{node}", f"/_a/{node}", f"/_a/_b/{node}"))
 
 
 def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
     nodes = sorted({n for ns in owners.values() for n in ns})
-    sections: list[tuple[str, dict[str, Any]]] = []
+    sections: list[tuple[re.Pattern[str], str, dict[str, Any]]] = []
     names: dict[str, set[str]] = {}
     for key, params in _sections(document):
-        wildcard = key in WILDCARDS
         node = key.strip("/").split("/")[-1]
+        wildcard = "*" in node  # /**, /nh/*: any node's names
         if not wildcard and node not in nodes:
             close = difflib.get_close_matches(node, nodes, n=1)
             raise ConfigError(f"{key}: configures no node of this package (its nodes: {', '.join(nodes)})"
@@ -120,24 +132,25 @@ def _check(document: Any, owners: Mapping[str, Sequence[str]]) -> FileCheck:
                 raise ConfigError(f"{where}: a parameter of {', '.join(declared_by)}, not of {node}")
             for owner in (declared_by if wildcard else (node,)):
                 names.setdefault(owner, set()).add(name)
-        sections.append((key, leaves))
-    # Each instance of a node gets the sections for every instance, and those for it alone, merged in file
-    # order (later over earlier, as rcl does): check every such combination, not one merge per node name.
+        sections.append((_pattern(key), key, leaves))
+    # Each instance of a node gets every section whose key matches its full name, merged in file order
+    # (later over earlier, as rcl does): check each instance the file names (sim_node: and /sim_node: are one)
+    # and, as every other instance, the sections that match the node in any namespace.
     checked = {}
     for node, cls in CHECKED.items():
         known = {spec.name for spec in leaf_specs(cls)}
-        own = list(dict.fromkeys(k for k, _ in sections if k not in WILDCARDS and k.strip("/").split("/")[-1] == node
-                                 and not _every_instance(k, node)))
-        for instance in [None, *own]:
+        named = list(dict.fromkeys("/" + key.strip("/") for _, key, _ in sections
+                                   if "*" not in key and key.strip("/").split("/")[-1] == node))
+        for instance in [None, *named]:
             given: dict[str, Any] = {}
-            for key, leaves in sections:
-                if _every_instance(key, node) or key == instance:
+            for pattern, _key, leaves in sections:
+                if pattern.fullmatch(instance) if instance is not None else _every_instance(pattern, node):
                     given.update({k: v for k, v in leaves.items() if k in known})
             try:
                 config = build(cls, unflatten(given))
             except ConfigError as exc:
-                who = instance or (f"{node} (every instance without a section of its own)" if own else node)
+                who = instance or (f"{node} (every instance without a section of its own)" if named else node)
                 raise ConfigError(f"{who}: {exc}") from exc
-            if instance is None:
+            if instance is None or (len(named) == 1 and instance == named[0]):  # the one the file names
                 checked[node] = config
     return FileCheck(world=checked["sim_node"], names={n: sorted(v) for n, v in sorted(names.items())})

@@ -377,6 +377,13 @@ _WORLD = (REPO / "config" / "world.yaml").read_text()
      "ros__parameters: {motion: {max_speed: 0.1}}\n", 2, r"/robot_0/behavior_node: motion\.max_speed: 99\.0"),
     ("/**:\n  ros__parameters: {motion: {max_speed: 0.2}}\n/robot_0/behavior_node:\n  ros__parameters: "
      "{motion: {max_speed: 0.1}}\n", 0, r"valid: 5 robots"),
+    # rcl's matching: sim_node: and /sim_node: are one node, /*/sim_node also configures /nh/sim_node
+    ("sim_node:\n  ros__parameters: {robots: {fork_length: 0.35}}\n/sim_node:\n  ros__parameters: "
+     "{robots: {length: 0.5}}\n", 0, r"valid: 5 robots"),
+    ("/*/sim_node:\n  ros__parameters: {robots: {fork_length: 0.35}}\n/nh/sim_node:\n  ros__parameters: "
+     "{robots: {length: 0.5, count: 2}}\n", 0, r"valid: 2 robots"),
+    ("/**: {ros__parameters: {robots: {length: 0.5}}}\nsim_node: {ros__parameters: {robots: {fork_length: 0.35}}}"
+     "\n/sim_node: {ros__parameters: {robots: {length: 0.3}}}\n", 2, r"/sim_node: robots\.fork_length: must be"),
 ])
 def test_config_command_checks_a_file_against_every_node(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                           text: str, code: int, message: str) -> None:
