@@ -216,16 +216,12 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
         res.bad_chunk_offsets.append(here[0])
 
     def records(buf: bytes | memoryview, partial: bool) -> Iterator[BagMessage]:
-        o, n = 0, len(buf)
-        while o + 9 <= n:
-            op, length = w._REC.unpack_from(buf, o)
-            body_start = o + 9
-            if body_start + length > n:
-                if not partial:
-                    damaged()
-                return
-            yield from handle(op, memoryview(buf)[body_start:body_start + length], inner=True)
-            o = body_start + length
+        try:
+            for op, body in _records_in(buf):
+                yield from handle(op, body, inner=True)
+        except _RecordCut:
+            if not partial:
+                damaged()
 
     def handle(op: int, body: memoryview, inner: bool) -> Iterator[BagMessage]:
         if op == w.OP_SCHEMA:
@@ -306,6 +302,26 @@ def scan(path: str | os.PathLike[str], result: ScanResult | None = None) -> Iter
                 yield from handle(op, memoryview(body), inner=False)
             except (struct.error, ValueError, UnicodeDecodeError):
                 damaged()
+
+
+class _RecordCut(ValueError):
+    """A record of a chunk runs past the chunk's end."""
+
+
+def _records_in(buf: bytes | memoryview, whole: bool = False) -> Iterator[tuple[int, memoryview]]:
+    """``(opcode, body)`` of each record in a chunk's records; :class:`_RecordCut` if the last runs past them
+    (with ``whole``, also if bytes too few for a record header are left at the end)."""
+    view = memoryview(buf)
+    o, n = 0, len(view)
+    while o + 9 <= n:
+        op, length = w._REC.unpack_from(view, o)
+        body_start = o + 9
+        if body_start + length > n:
+            raise _RecordCut("a record runs past the chunk")
+        yield op, view[body_start:body_start + length]
+        o = body_start + length
+    if whole and o < n:
+        raise _RecordCut("a record runs past the chunk")
 
 
 def _open_chunk(body: bytes | memoryview) -> bytes | memoryview:
@@ -663,23 +679,16 @@ def _iter_indexed(f: Path, summary, want: set[str] | None) -> Iterator[BagMessag
             if op != w.OP_CHUNK or length > size - offset - 9:
                 raise fail(offset, "no chunk record there")
             try:
-                data = _open_chunk(memoryview(fh.read(length)))
-                o, n, index = 0, len(data), 0
-                while o < n:
-                    op, length = w._REC.unpack_from(data, o)
-                    body_start = o + 9
-                    if body_start + length > n:
-                        raise ValueError("a record runs past the chunk")
+                index = 0
+                for op, body in _records_in(_open_chunk(memoryview(fh.read(length))), whole=True):
                     if op == w.OP_MESSAGE:
-                        cid, _seq, log, pub = struct.unpack_from("<HIQQ", data, body_start)
+                        cid, _seq, log, pub = struct.unpack_from("<HIQQ", body, 0)
                         ch = chans.get(cid)
                         if ch is None:
                             raise ValueError(f"a message of channel {cid}, which the summary does not declare")
                         if want is None or ch.topic in want:
-                            msg = BagMessage(ch, log, pub, bytes(data[body_start + 22:body_start + length]))
-                            heapq.heappush(queue, (log, 1, offset, index, msg))
+                            heapq.heappush(queue, (log, 1, offset, index, BagMessage(ch, log, pub, bytes(body[22:]))))
                             index += 1
-                    o = body_start + length
             except (struct.error, ValueError, UnicodeDecodeError) as exc:
                 raise fail(offset, str(exc) or type(exc).__name__) from exc
 
