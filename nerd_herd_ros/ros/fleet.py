@@ -302,8 +302,10 @@ class Fleet:
         r.behavior_time = dict(monitor.time_in)
         if not r.interrupted and r.sim_time > 0:
             rec = self.recorder
-            r.warnings.extend(unheard_robots(monitor.behavior_heard, None if rec is None else set(rec.topics),
-                                             (lambda _t: True) if rec is None else rec.matches))
+            if rec is None:
+                r.warnings.extend(unheard_robots(monitor.behavior_heard, None))
+            else:
+                r.warnings.extend(unheard_robots(monitor.behavior_heard, set(rec.topics), rec.matches))
 
     def _run_one_process(self) -> None:
         from behavior_node.node import BehaviorNode
